@@ -1,0 +1,40 @@
+# gdem: header-only 2D periodic DEM core; this file builds its tests, benchmarks and examples.
+cmake_minimum_required(VERSION 3.25)
+project(gdem VERSION 0.1.0 LANGUAGES CXX)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+
+add_library(gdem INTERFACE)
+add_library(gdem::gdem ALIAS gdem)
+target_include_directories(gdem INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_compile_features(gdem INTERFACE cxx_std_20)
+target_link_libraries(gdem INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json)
+
+# Everything below is for gdem's own development; consumers that add_subdirectory(gdem) get
+# only the INTERFACE target above, with no flags forced on them.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  set(CMAKE_CXX_EXTENSIONS OFF)
+  include(cmake/gdemWarnings.cmake)
+
+  option(GDEM_BUILD_TESTS "Build gdem's test suite" ON)
+  option(GDEM_BUILD_BENCH "Build gdem's benchmarks (needs libbenchmark-dev)" ON)
+  option(GDEM_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+  if(GDEM_NATIVE)
+    add_compile_options(-march=native)
+  endif()
+
+  add_subdirectory(examples)
+  if(GDEM_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+  endif()
+  if(GDEM_BUILD_BENCH)
+    add_subdirectory(bench)
+  endif()
+endif()

@@ -1,0 +1,61 @@
+// Tangential slot of a contact: incremental elastic spring capped by Coulomb friction.
+#pragma once
+
+#include <cmath>
+#include <stdexcept>
+
+#include "gdem/core/contact_kinematics.hpp"
+
+namespace gdem::contact {
+
+/// Incremental tangential spring with a Coulomb cap (2D: one scalar along t).
+///
+///   u  += v_t dt                 (v_t the slip rate at the contact point, rotations included)
+///   fT  = kT u + gT v_t,  gT = 2 zeta_t sqrt(kT m_ij)     (zeta_t = 0 in the study)
+///   if |fT| > mu fN:  fT = sign(fT) mu fN,  u = fT / kT   (sliding: the spring stays at the cap)
+///
+/// The spring u is the contact's history: it is born at 0 when the discs touch, lives with
+/// the pair in the neighbour list and is erased when they separate. fT acts on disc i along
+/// t; disc j gets the opposite. Evaluated after the normal force, whose value sets the cap.
+///
+/// Parameters: kt_over_kn (kT / kN), mu (>= 0), zeta_t (tangential damping ratio, >= 0).
+class CoulombSpring {
+ public:
+  static constexpr bool produces_torque = true;
+  struct Params {
+    double kt_over_kn = 1.0;
+    double mu = 0.5;
+    double zeta_t = 0.0;
+  };
+  struct History {
+    double u = 0.0;  ///< elastic tangential displacement (length)
+  };
+
+  CoulombSpring() = default;
+  CoulombSpring(const Params& p, double kn) : p_(p), kt_(p.kt_over_kn * kn) {
+    if (!(p.kt_over_kn > 0.0)) throw std::invalid_argument("contact: kt_over_kn must be positive");
+    if (!(p.mu >= 0.0)) throw std::invalid_argument("contact: mu must be >= 0");
+    if (!(p.zeta_t >= 0.0)) throw std::invalid_argument("contact: zeta_t must be >= 0");
+  }
+
+  double force(const ContactKinematics& k, double fn, History& h, double dt) const {
+    h.u += k.slip_rate * dt;
+    double ft = kt_ * h.u;
+    if (p_.zeta_t > 0.0) ft += 2.0 * p_.zeta_t * std::sqrt(kt_ * k.reduced_mass) * k.slip_rate;
+    const double cap = p_.mu * fn;
+    if (std::abs(ft) > cap) {
+      ft = std::copysign(cap, ft);
+      h.u = ft / kt_;
+    }
+    return ft;
+  }
+  double mu() const { return p_.mu; }
+  double stiffness() const { return kt_; }
+  const Params& params() const { return p_; }
+
+ private:
+  Params p_{};
+  double kt_ = 1e4;
+};
+
+}  // namespace gdem::contact

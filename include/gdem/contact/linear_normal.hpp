@@ -1,0 +1,47 @@
+// Normal slot of a contact: linear spring-dashpot, never attractive.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "gdem/core/contact_kinematics.hpp"
+
+namespace gdem::contact {
+
+/// Linear spring-dashpot normal force.
+///
+///   fN = max(0, kN h + gN dh/dt),   gN = 2 zeta sqrt(kN m_ij)
+///
+/// h the overlap, m_ij the reduced mass, zeta the fraction of critical damping of the pair
+/// oscillator (omega0 = sqrt(kN / m_ij)). Clamping at zero means the contact force ends
+/// before the overlap does when zeta > 0: the analytic restitution coefficient and duration
+/// of this clamped law are in tests/accuracy/collision_test.cpp (Schwager & Poeschel 2007).
+///
+/// Parameters: kn (force / length in 2D), zeta (dimensionless, 0 <= zeta < 1).
+class LinearNormal {
+ public:
+  struct Params {
+    double kn = 1e4;   ///< normal stiffness kN
+    double zeta = 0.7; ///< damping ratio
+  };
+
+  LinearNormal() = default;
+  explicit LinearNormal(const Params& p) : p_(p) {
+    if (!(p.kn > 0.0)) throw std::invalid_argument("contact: kn must be positive");
+    if (!(p.zeta >= 0.0 && p.zeta < 1.0))
+      throw std::invalid_argument("contact: zeta must lie in [0, 1)");
+  }
+
+  double force(const ContactKinematics& k) const {
+    const double gn = 2.0 * p_.zeta * std::sqrt(p_.kn * k.reduced_mass);
+    return std::max(0.0, p_.kn * k.overlap + gn * k.overlap_rate);
+  }
+  double stiffness() const { return p_.kn; }
+  const Params& params() const { return p_; }
+
+ private:
+  Params p_{};
+};
+
+}  // namespace gdem::contact

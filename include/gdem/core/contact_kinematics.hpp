@@ -1,0 +1,23 @@
+// What the driver hands a contact law for one touching pair, and what the law returns.
+#pragma once
+
+namespace gdem {
+
+/// Kinematics of one contact, in the contact frame (n from disc i to disc j, t = n rotated
+/// by +90 degrees). The relative velocity of j with respect to i at the contact point is
+/// v_rel = v~_j - v~_i + L r_ij - (R_i w_i + R_j w_j) t, the affine term L r_ij included.
+struct ContactKinematics {
+  double overlap;       ///< h = R_i + R_j - |r_ij| > 0 (length)
+  double overlap_rate;  ///< dh/dt = -v_rel . n (length / time), positive while approaching
+  double slip_rate;     ///< v_rel . t (length / time); left 0 for laws without tangential force
+  double reduced_mass;  ///< m_ij = m_i m_j / (m_i + m_j)
+};
+
+/// Contact force on disc i: F_i = -fn n + ft t; disc j receives -F_i.
+/// The torque on each disc is R ft (both discs, same sign).
+struct ContactForce {
+  double fn;  ///< normal force, positive in compression
+  double ft;  ///< tangential force on i along t
+};
+
+}  // namespace gdem

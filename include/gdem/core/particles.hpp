@@ -1,0 +1,71 @@
+// Particle state as structure-of-arrays; the angular fields exist only for rotating scenes.
+#pragma once
+
+#include <cstddef>
+#include <stdexcept>
+#include <vector>
+
+#include "gdem/core/types.hpp"
+
+namespace gdem {
+
+/// Angular state of the discs. Empty unless the contact law produces torques: a frictionless
+/// scene carries no spin, no torque and no moment of inertia.
+template <bool Rotating>
+struct AngularState {
+  void resize(std::size_t) {}
+};
+
+template <>
+struct AngularState<true> {
+  std::vector<double> omega;        ///< angular velocity (rad / time), counter-clockwise positive
+  std::vector<double> torque;       ///< torque from contacts (force x length)
+  std::vector<double> inv_inertia;  ///< 1 / (m R^2 / 2)
+  void resize(std::size_t n) {
+    omega.resize(n, 0.0);
+    torque.resize(n, 0.0);
+    inv_inertia.resize(n, 0.0);
+  }
+};
+
+/// Discs of a 2D periodic assembly, structure-of-arrays.
+///
+/// Positions are reduced coordinates s (r = h s, h the cell matrix); they are wrapped into
+/// [0,1)^2 whenever the neighbour list is rebuilt, not every step, so that the image shift
+/// stored with each neighbour entry stays valid in between. Velocities are the fluctuating
+/// part v~ = v - L r (L the cell's velocity gradient), in physical units.
+/// Mass m = rho pi R^2 (unit thickness), moment of inertia m R^2 / 2.
+template <bool Rotating>
+struct Particles {
+  static constexpr bool rotating = Rotating;
+
+  std::vector<double> radius;
+  std::vector<double> mass;
+  std::vector<double> inv_mass;
+  std::vector<Vec2> s;  ///< reduced position
+  std::vector<Vec2> v;  ///< fluctuating velocity
+  std::vector<Vec2> f;  ///< total contact force
+  [[no_unique_address]] AngularState<Rotating> angular;
+
+  std::size_t size() const { return radius.size(); }
+
+  /// Appends a disc of radius `r` and density `rho` at reduced position `s0`, at rest.
+  void add(const Vec2& s0, double r, double rho) {
+    if (!(r > 0.0)) throw std::invalid_argument("disc radius must be positive");
+    if (!(rho > 0.0)) throw std::invalid_argument("density must be positive");
+    const double m = rho * pi * r * r;
+    radius.push_back(r);
+    mass.push_back(m);
+    inv_mass.push_back(1.0 / m);
+    s.push_back(s0);
+    v.push_back(Vec2::Zero());
+    f.push_back(Vec2::Zero());
+    if constexpr (Rotating) {
+      angular.omega.push_back(0.0);
+      angular.torque.push_back(0.0);
+      angular.inv_inertia.push_back(2.0 / (m * r * r));
+    }
+  }
+};
+
+}  // namespace gdem

@@ -1,0 +1,100 @@
+// Gear predictor-corrector of order 3 (four values: r, v, a, jerk), the study's scheme.
+#pragma once
+
+#include <cstddef>
+#include <type_traits>
+#include <vector>
+
+#include "gdem/concepts.hpp"
+#include "gdem/core/particles.hpp"
+
+namespace gdem::integrate {
+
+/// Gear predictor-corrector for a second-order equation, four values (Allen & Tildesley,
+/// "Computer simulation of liquids", sec. 3.2): r, r1 = v dt, r2 = a dt^2/2, r3 = b dt^3/6.
+///
+///   predict:  Taylor (Pascal triangle) r, v, a, b from t to t + dt
+///   [forces at the predicted r, v]
+///   correct:  D = (F/m - a_pred) dt^2/2;  r += c0 D, r1 += c1 D, r2 += c2 D, r3 += c3 D
+///   with c0 = 1/6, c1 = 5/6, c2 = 1, c3 = 1/3.
+///
+/// Rotation uses the same scheme on the angle, whose value is never needed for discs, so
+/// only w, dw/dt and d2w/dt2 are kept. Per-disc storage: a and b (and the angular pair when
+/// the scene rotates). Global order 3 on smooth problems (measured in
+/// tests/accuracy/convergence_test.cpp). Initialised with a = F/m and b = 0.
+struct Gear3 {
+  static constexpr int order = 3;
+  static constexpr double c0 = 1.0 / 6.0, c1 = 5.0 / 6.0, c2 = 1.0, c3 = 1.0 / 3.0;
+
+  struct NoAngular {};
+  struct Angular {
+    std::vector<double> alpha, beta;  ///< angular acceleration and its time derivative
+  };
+  template <bool Rotating>
+  struct Data {
+    std::vector<Vec2> a, b;  ///< acceleration and its time derivative
+    [[no_unique_address]] std::conditional_t<Rotating, Angular, NoAngular> angular;
+  };
+
+  template <bool R>
+  static void initialise(Particles<R>& p, Data<R>& d, double) {
+    const std::size_t n = p.size();
+    d.a.resize(n);
+    d.b.assign(n, Vec2::Zero());
+    for (std::size_t i = 0; i < n; ++i) d.a[i] = p.inv_mass[i] * p.f[i];
+    if constexpr (R) {
+      d.angular.alpha.resize(n);
+      d.angular.beta.assign(n, 0.0);
+      for (std::size_t i = 0; i < n; ++i)
+        d.angular.alpha[i] = p.angular.inv_inertia[i] * p.angular.torque[i];
+    }
+  }
+
+  template <bool R>
+  static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv) {
+    const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Vec2 dr = dt * p.v[i] + h2 * d.a[i] + h3 * d.b[i];
+      p.s[i] += h_inv * dr;
+      p.v[i] += dt * d.a[i] + h2 * d.b[i];
+      d.a[i] += dt * d.b[i];
+    }
+    if constexpr (R) {
+      auto& w = p.angular.omega;
+      auto& g = d.angular;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        w[i] += dt * g.alpha[i] + h2 * g.beta[i];
+        g.alpha[i] += dt * g.beta[i];
+      }
+    }
+  }
+
+  template <bool R>
+  static void correct(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv) {
+    // With D = (F/m - a_pred) dt^2/2, unscaled: r += c0 D, v += (c1 / dt) D, a += (2 c2 / dt^2) D,
+    // b += (6 c3 / dt^3) D.
+    const double kr = c0 * 0.5 * dt * dt, kv = c1 * 0.5 * dt, kb = 3.0 * c3 / dt;
+    const Mat2 mr = kr * h_inv;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Vec2 da = p.inv_mass[i] * p.f[i] - d.a[i];
+      p.s[i] += mr * da;
+      p.v[i] += kv * da;
+      d.a[i] += c2 * da;
+      d.b[i] += kb * da;
+    }
+    if constexpr (R) {
+      auto& an = p.angular;
+      auto& g = d.angular;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const double da = an.inv_inertia[i] * an.torque[i] - g.alpha[i];
+        an.omega[i] += kv * da;
+        g.alpha[i] += c2 * da;
+        g.beta[i] += kb * da;
+      }
+    }
+  }
+};
+
+static_assert(Stepper<Gear3>, "Gear3 must satisfy gdem::Stepper");
+
+}  // namespace gdem::integrate

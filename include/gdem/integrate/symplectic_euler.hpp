@@ -1,0 +1,43 @@
+// Symplectic (semi-implicit) Euler: first order, the cheapest stepper.
+#pragma once
+
+#include <cstddef>
+
+#include "gdem/concepts.hpp"
+#include "gdem/core/particles.hpp"
+
+namespace gdem::integrate {
+
+/// Symplectic Euler, position first:
+///
+///   r += v dt;  [forces at r(t+dt), damping with v(t)];  v += dt F/m
+///
+/// and w += dt T/I. Order 1; symplectic for conservative forces (bounded energy error, no
+/// drift); stable for dt < 2/omega. No per-disc storage beyond the particle state.
+struct SymplecticEuler {
+  static constexpr int order = 1;
+  template <bool Rotating>
+  struct Data {};
+
+  template <bool R>
+  static void initialise(Particles<R>&, Data<R>&, double) {}
+
+  template <bool R>
+  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv) {
+    const Mat2 m = h_inv * dt;
+    for (std::size_t i = 0; i < p.size(); ++i) p.s[i] += m * p.v[i];
+  }
+
+  template <bool R>
+  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&) {
+    for (std::size_t i = 0; i < p.size(); ++i) p.v[i] += (dt * p.inv_mass[i]) * p.f[i];
+    if constexpr (R) {
+      auto& a = p.angular;
+      for (std::size_t i = 0; i < p.size(); ++i) a.omega[i] += dt * a.inv_inertia[i] * a.torque[i];
+    }
+  }
+};
+
+static_assert(Stepper<SymplecticEuler>, "SymplecticEuler must satisfy gdem::Stepper");
+
+}  // namespace gdem::integrate

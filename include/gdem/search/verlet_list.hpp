@@ -1,0 +1,62 @@
+// Verlet neighbour list: a cell-list build with a skin, rebuilt only when discs moved enough.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "gdem/concepts.hpp"
+#include "gdem/core/pair_list.hpp"
+#include "gdem/search/cell_list.hpp"
+
+namespace gdem::search {
+
+/// Verlet list with skin delta. Built by a cell list with range R_i + R_j + delta, and
+/// reused until a contact could be missing:
+///
+///   2 max_i |h (s_i - s_i^build)| + ||h h_build^-1 - I||_F (2 R_max + delta) >= delta
+///
+/// The first term bounds the fluctuating displacement of two discs, the second the affine
+/// stretch of any pair vector by the cell's deformation since the build (a pair farther
+/// than 2 R_max + delta at the build cannot then come closer than R_i + R_j). Positions
+/// are not wrapped between builds, so s - s^build is the true displacement.
+class VerletList {
+ public:
+  explicit VerletList(double skin) : builder_(skin) {
+    if (!(skin > 0.0)) throw std::invalid_argument("search: a Verlet list needs a positive skin");
+  }
+
+  double skin() const { return builder_.skin(); }
+  void invalidate() { valid_ = false; }
+  std::size_t builds() const { return builds_; }
+
+  bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
+    if (!valid_ || s.size() != s_build_.size()) return true;
+    const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
+    double d2 = 0.0;
+    for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, (h * (s[i] - s_build_[i])).squaredNorm());
+    return 2.0 * std::sqrt(d2) + stretch * (2.0 * r_max_ + skin()) >= skin();
+  }
+
+  void build(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
+             PairList& list) {
+    builder_.build(s, radius, h, list);
+    s_build_ = s;
+    h_build_inv_ = h.inverse();
+    r_max_ = radius.empty() ? 0.0 : *std::max_element(radius.begin(), radius.end());
+    valid_ = true;
+    ++builds_;
+  }
+
+ private:
+  CellList builder_;
+  std::vector<Vec2> s_build_;
+  Mat2 h_build_inv_ = Mat2::Identity();
+  double r_max_ = 0.0;
+  bool valid_ = false;
+  std::size_t builds_ = 0;
+};
+
+static_assert(NeighbourSearch<VerletList>, "search::VerletList must satisfy gdem::NeighbourSearch");
+
+}  // namespace gdem::search

@@ -1,0 +1,220 @@
+// Simulation<Law, Stepper, Cell, Search>: the driver that composes the four policies.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <sstream>
+#include <stdexcept>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "gdem/concepts.hpp"
+#include "gdem/core/contact_kinematics.hpp"
+#include "gdem/core/minimum_image.hpp"
+#include "gdem/core/pair_list.hpp"
+#include "gdem/core/particles.hpp"
+
+namespace gdem {
+
+namespace detail {
+struct NoStorage {};
+}  // namespace detail
+
+/// The driver: owns the particle state, the pair list with its per-contact history and the
+/// loops; the policies only compute.
+///
+/// One step:
+///  1. `Stepper::predict` moves the discs (s += h^-1 dr, fluctuating motion m dv~/dt = F);
+///  2. the cell advances h (a remap maps s_x += k s_y and forces a neighbour rebuild);
+///  3. the search rebuilds the pair list if needed (positions are wrapped into [0,1)^2 then,
+///     and contact history is carried over pair by pair);
+///  4. contact forces: for each overlapping pair, the law gets the overlap, its rate and the
+///     slip rate from v_rel = v~_j - v~_i + L r_ij - (R_i w_i + R_j w_j) t;
+///  5. `Stepper::correct` finishes the step with the new forces;
+///  6. the cell's stress-controlled components respond to the stress (contact + kinetic).
+///
+/// The fluctuating velocity obeys m dv~/dt = F: the terms -2 hdot sdot - hddot s of the
+/// reduced-coordinate equation (tiny in quasi-static loading) are dropped, so the discs
+/// follow the affine field of the cell exactly and feel only contact forces beyond it.
+///
+/// What the scene does not need does not exist: with a law that produces no torque the
+/// discs have no angular state and no rotation is integrated; with an empty History the
+/// driver stores no per-contact history; with a fixed cell no affine term is computed.
+template <ContactLaw Law, Stepper Step, PeriodicCell Cell, NeighbourSearch Search>
+class Simulation {
+ public:
+  static constexpr bool rotating = Law::produces_torque;
+  static constexpr bool stores_history = !std::is_empty_v<typename Law::History>;
+  using LawType = Law;
+  using StepperType = Step;
+  using CellType = Cell;
+  using SearchType = Search;
+  using ParticleState = Particles<rotating>;
+  using History = typename Law::History;
+  using HistoryStore =
+      std::conditional_t<stores_history, std::vector<History>, detail::NoStorage>;
+
+  Simulation(Law law, Cell cell, Search search, ParticleState particles, double dt)
+      : law_(std::move(law)),
+        cell_(std::move(cell)),
+        search_(std::move(search)),
+        p_(std::move(particles)),
+        dt_(dt) {
+    if (!(dt > 0.0)) throw std::invalid_argument("simulation: dt must be positive");
+    restart();
+  }
+
+  /// Call after editing particles, law or cell from outside: rebuilds the pair list,
+  /// re-evaluates forces (without advancing history) and re-initialises the stepper.
+  void restart() {
+    search_.invalidate();
+    refresh_neighbours();
+    compute_forces(0.0);
+    Step::initialise(p_, step_data_, dt_);
+  }
+
+  void step() {
+    Step::predict(p_, step_data_, dt_, cell_.h_inv());
+    if constexpr (Cell::deforming) {
+      if (const int k = cell_.predict(dt_); k != 0) {
+        for (auto& s : p_.s) s.x() += k * s.y();
+        search_.invalidate();
+      }
+    }
+    refresh_neighbours();
+    compute_forces(dt_);
+    Step::correct(p_, step_data_, dt_, cell_.h_inv());
+    if constexpr (Cell::deforming) cell_.correct(stress(), dt_);
+    time_ += dt_;
+    ++steps_;
+  }
+
+  void run(std::size_t n) {
+    for (std::size_t k = 0; k < n; ++k) step();
+  }
+
+  /// Stress tensor sigma = (1/A) [sum_c f_c (x) l_c + sum_i m_i v~_i (x) v~_i], compression
+  /// positive: f_c the force on j from i, l_c = r_j - r_i. The contact sum is accumulated
+  /// while the forces are computed (at the positions the forces saw).
+  Mat2 stress() const {
+    Mat2 kin = Mat2::Zero();
+    for (std::size_t i = 0; i < p_.size(); ++i) kin += p_.mass[i] * p_.v[i] * p_.v[i].transpose();
+    return (contact_virial_ + kin) / cell_.area();
+  }
+  /// The contact part alone, sum_c f_c (x) l_c / A.
+  Mat2 contact_stress() const { return contact_virial_ / cell_.area(); }
+
+  /// Calls f(i, j, r_ij, force_on_i) for every force-carrying contact (fN > 0) of the last
+  /// force evaluation; r_ij = r_j - r_i is the minimum-image branch vector.
+  template <class F>
+  void for_each_contact(F&& f) const {
+    const Mat2& h = cell_.h();
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+      if (pair_force_[k].isZero(0.0)) continue;
+      const auto i = pairs_.i[k], j = pairs_.j[k];
+      f(i, j, Vec2(h * (p_.s[j] - p_.s[i] + pairs_.shift[k])), pair_force_[k]);
+    }
+  }
+
+  ParticleState& particles() { return p_; }
+  const ParticleState& particles() const { return p_; }
+  Cell& cell() { return cell_; }
+  const Cell& cell() const { return cell_; }
+  Law& law() { return law_; }
+  const Law& law() const { return law_; }
+  Search& search() { return search_; }
+  const PairList& pairs() const { return pairs_; }
+  const HistoryStore& history() const { return history_; }
+  typename Step::template Data<rotating>& stepper_data() { return step_data_; }
+  double dt() const { return dt_; }
+  void set_dt(double dt) {
+    if (!(dt > 0.0)) throw std::invalid_argument("simulation: dt must be positive");
+    dt_ = dt;
+  }
+  double time() const { return time_; }
+  std::size_t steps() const { return steps_; }
+
+ private:
+  void refresh_neighbours() {
+    if (!search_.needs_rebuild(p_.s, cell_.h())) return;
+    for (auto& s : p_.s) s = Vec2(wrap_unit(s.x()), wrap_unit(s.y()));
+    search_.build(p_.s, p_.radius, cell_.h(), new_pairs_);
+    if constexpr (stores_history) {
+      carry_over(pairs_, history_, new_pairs_, new_history_);
+      std::swap(history_, new_history_);
+    }
+    std::swap(pairs_, new_pairs_);
+    pair_force_.resize(pairs_.size());
+  }
+
+  void compute_forces(double dt_history) {
+    for (auto& f : p_.f) f.setZero();
+    if constexpr (rotating) std::fill(p_.angular.torque.begin(), p_.angular.torque.end(), 0.0);
+    Mat2 virial = Mat2::Zero();
+    const Mat2 h = cell_.h();
+    [[maybe_unused]] const Mat2 l = cell_.velocity_gradient();
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+      const auto i = pairs_.i[k], j = pairs_.j[k];
+      const Vec2 r = h * (p_.s[j] - p_.s[i] + pairs_.shift[k]);
+      const double d2 = r.squaredNorm();
+      const double reach = p_.radius[i] + p_.radius[j];
+      if (d2 >= reach * reach) {
+        if constexpr (stores_history) history_[k] = History{};
+        pair_force_[k].setZero();
+        continue;
+      }
+      if (!(d2 > 0.0)) throw_coincident(i, j);
+      const double d = std::sqrt(d2);
+      const Vec2 n = r / d;
+      Vec2 v_rel = p_.v[j] - p_.v[i];
+      if constexpr (Cell::deforming) v_rel += l * r;
+      ContactKinematics kin{reach - d, -v_rel.dot(n), 0.0, 1.0 / (p_.inv_mass[i] + p_.inv_mass[j])};
+      [[maybe_unused]] Vec2 t;
+      if constexpr (rotating) {
+        t = perp(n);
+        const auto& w = p_.angular.omega;
+        kin.slip_rate = v_rel.dot(t) - (p_.radius[i] * w[i] + p_.radius[j] * w[j]);
+      }
+      History scratch{};
+      History& hist = [&]() -> History& {
+        if constexpr (stores_history) return history_[k];
+        else return scratch;
+      }();
+      const ContactForce c = law_.evaluate(kin, hist, dt_history);
+      Vec2 fi = -c.fn * n;
+      if constexpr (rotating) {
+        fi += c.ft * t;
+        p_.angular.torque[i] += p_.radius[i] * c.ft;
+        p_.angular.torque[j] += p_.radius[j] * c.ft;
+      }
+      p_.f[i] += fi;
+      p_.f[j] -= fi;
+      pair_force_[k] = fi;
+      virial -= fi * r.transpose();
+    }
+    contact_virial_ = virial;
+  }
+
+  [[noreturn]] static void throw_coincident(std::size_t i, std::size_t j) {
+    std::ostringstream m;
+    m << "discs " << i << " and " << j << " have the same position: the contact normal is undefined";
+    throw std::runtime_error(m.str());
+  }
+
+  Law law_;
+  Cell cell_;
+  Search search_;
+  ParticleState p_;
+  typename Step::template Data<rotating> step_data_{};
+  PairList pairs_, new_pairs_;
+  [[no_unique_address]] HistoryStore history_{};
+  [[no_unique_address]] HistoryStore new_history_{};
+  std::vector<Vec2> pair_force_;
+  Mat2 contact_virial_ = Mat2::Zero();
+  double dt_;
+  double time_ = 0.0;
+  std::size_t steps_ = 0;
+};
+
+}  // namespace gdem
