@@ -1,1 +1,38 @@
+# gdem's test suite: Boost.Test executables run by CTest.
+find_package(Boost 1.74 REQUIRED COMPONENTS unit_test_framework)
 
+function(gdem_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE gdem::gdem Boost::unit_test_framework)
+  target_compile_definitions(${name} PRIVATE BOOST_TEST_DYN_LINK)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  gdem_warnings(${name})
+  add_test(NAME ${name} COMMAND ${name} --log_level=message)
+endfunction()
+
+# Unit tests: one file per policy family.
+gdem_test(contact_law_test contact_law_test.cpp)
+gdem_test(cell_test cell_test.cpp)
+gdem_test(search_test search_test.cpp)
+gdem_test(measure_test measure_test.cpp)
+gdem_test(traits_test traits_test.cpp)
+# Numerical accuracy and physics tests, apart from the unit tests.
+gdem_test(collision_test accuracy/collision_test.cpp)
+gdem_test(convergence_test accuracy/convergence_test.cpp)
+gdem_test(compression_test accuracy/compression_test.cpp)
+
+# Every public header compiles on its own: one translation unit per header.
+file(GLOB_RECURSE gdem_headers RELATIVE ${PROJECT_SOURCE_DIR}/include
+     CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/gdem/*.hpp)
+set(header_units)
+foreach(h IN LISTS gdem_headers)
+  string(MAKE_C_IDENTIFIER ${h} id)
+  set(unit ${CMAKE_CURRENT_BINARY_DIR}/headers/${id}.cpp)
+  file(CONFIGURE OUTPUT ${unit} CONTENT "#include \"${h}\"\n#include \"${h}\"\n")
+  list(APPEND header_units ${unit})
+endforeach()
+add_library(gdem_headers_alone OBJECT ${header_units})
+target_link_libraries(gdem_headers_alone PRIVATE gdem::gdem)
+gdem_warnings(gdem_headers_alone)
+add_test(NAME headers_compile_alone
+         COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target gdem_headers_alone)

@@ -38,7 +38,8 @@ concept ContactLaw = std::default_initializable<typename L::History> &&
 ///
 /// | expression                        | meaning                                                  |
 /// |-----------------------------------|----------------------------------------------------------|
-/// | `S::order`                        | global order of accuracy on smooth problems (tested)     |
+/// | `S::order`                        | global order on smooth problems (tested; see the test    |
+/// |                                   | for velocity-dependent forces)                           |
 /// | `S::template Data<rot>`           | the stepper's own per-disc arrays (higher derivatives)   |
 /// | `S::initialise(p, d, dt)`         | after the first force evaluation, before the first step  |
 /// | `S::predict(p, d, dt, h_inv)`     | moves discs to t + dt (s += h^-1 dr) before forces        |

@@ -67,11 +67,15 @@ class Simulation {
 
   /// Call after editing particles, law or cell from outside: rebuilds the pair list,
   /// re-evaluates forces (without advancing history) and re-initialises the stepper.
+  /// A stepper that carries the jerk (`Step::wants_jerk`, Gear) gets it from a central
+  /// difference of the forces along the current motion, r +- v dt + a dt^2/2 (the cell
+  /// held still): starting it at zero would cost the scheme its order.
   void restart() {
     search_.invalidate();
     refresh_neighbours();
     compute_forces(0.0);
     Step::initialise(p_, step_data_, dt_);
+    if constexpr (requires { Step::wants_jerk; }) start_jerk();
   }
 
   void step() {
@@ -146,6 +150,39 @@ class Simulation {
     }
     std::swap(pairs_, new_pairs_);
     pair_force_.resize(pairs_.size());
+  }
+
+  void start_jerk() {
+    const std::size_t n = p_.size();
+    const auto s0 = p_.s, v0 = p_.v, f0 = p_.f;
+    std::vector<Vec2> jerk(n, Vec2::Zero());
+    [[maybe_unused]] std::vector<double> w0, t0, ang_jerk;
+    if constexpr (rotating) {
+      w0 = p_.angular.omega;
+      t0 = p_.angular.torque;
+      ang_jerk.resize(n);
+    }
+    const Mat2 hi = cell_.h_inv();
+    for (double e : {dt_, -dt_}) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const Vec2 a = p_.inv_mass[i] * f0[i];
+        p_.s[i] = s0[i] + hi * (e * v0[i] + 0.5 * e * e * a);
+        p_.v[i] = v0[i] + e * a;
+        if constexpr (rotating) p_.angular.omega[i] = w0[i] + e * p_.angular.inv_inertia[i] * t0[i];
+      }
+      compute_forces(0.0);
+      const double sign = e > 0.0 ? 1.0 : -1.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        jerk[i] += sign * p_.inv_mass[i] * p_.f[i] / (2.0 * dt_);
+        if constexpr (rotating)
+          ang_jerk[i] += sign * p_.angular.inv_inertia[i] * p_.angular.torque[i] / (2.0 * dt_);
+      }
+    }
+    p_.s = s0;
+    p_.v = v0;
+    if constexpr (rotating) p_.angular.omega = w0;
+    compute_forces(0.0);
+    Step::set_jerk(step_data_, jerk, ang_jerk);
   }
 
   void compute_forces(double dt_history) {

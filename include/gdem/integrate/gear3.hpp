@@ -21,9 +21,11 @@ namespace gdem::integrate {
 /// Rotation uses the same scheme on the angle, whose value is never needed for discs, so
 /// only w, dw/dt and d2w/dt2 are kept. Per-disc storage: a and b (and the angular pair when
 /// the scene rotates). Global order 3 on smooth problems (measured in
-/// tests/accuracy/convergence_test.cpp). Initialised with a = F/m and b = 0.
+/// tests/accuracy/convergence_test.cpp). Initialised with a = F/m and b from the driver's
+/// estimate of the jerk (`wants_jerk`): with b = 0 the start alone would make it second order.
 struct Gear3 {
   static constexpr int order = 3;
+  static constexpr bool wants_jerk = true;
   static constexpr double c0 = 1.0 / 6.0, c1 = 5.0 / 6.0, c2 = 1.0, c3 = 1.0 / 3.0;
 
   struct NoAngular {};
@@ -48,6 +50,13 @@ struct Gear3 {
       for (std::size_t i = 0; i < n; ++i)
         d.angular.alpha[i] = p.angular.inv_inertia[i] * p.angular.torque[i];
     }
+  }
+
+  /// Sets the time derivatives of the accelerations (linear and angular) at the start.
+  template <bool R>
+  static void set_jerk(Data<R>& d, const std::vector<Vec2>& jerk, const std::vector<double>& angular) {
+    d.b = jerk;
+    if constexpr (R) d.angular.beta = angular;
   }
 
   template <bool R>

@@ -12,8 +12,12 @@ namespace gdem::integrate {
 ///
 ///   r += v dt;  [forces at r(t+dt), damping with v(t)];  v += dt F/m
 ///
-/// and w += dt T/I. Order 1; symplectic for conservative forces (bounded energy error, no
-/// drift); stable for dt < 2/omega. No per-disc storage beyond the particle state.
+/// and w += dt T/I. Its positions obey the same recurrence as velocity Verlet's (the stored
+/// velocity plays the part of Verlet's half-step velocity, and the dashpot sees the same
+/// values); what differs is the start, v(0) instead of v(-dt/2), and the velocity it
+/// reports, half a step behind. Hence order 1 globally on smooth problems started from
+/// rest under load, and identical collisions when a contact starts from free flight.
+/// Symplectic for conservative forces; stable for dt < 2/omega. No per-disc storage.
 struct SymplecticEuler {
   static constexpr int order = 1;
   template <bool Rotating>

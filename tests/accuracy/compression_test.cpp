@@ -1,0 +1,71 @@
+// Stress control: isotropic compressions reach and hold their target; frictionless
+// packings come out isostatic (Z* -> 4).
+#define BOOST_TEST_MODULE compression
+#include <boost/test/unit_test.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "gdem/catalogue.hpp"
+#include "gdem/measure/coordination.hpp"
+#include "gdem/measure/void_ratio.hpp"
+#include "gdem/prep/agitate.hpp"
+#include "gdem/prep/equilibrium.hpp"
+#include "gdem/prep/lattice.hpp"
+
+using namespace gdem;
+
+namespace {
+constexpr double sigma0 = 1.0;
+constexpr double stress_tolerance = 1e-3;  // the target must be held within 0.1 %
+
+template <class Sim>
+Sim compressed_gas(std::size_t side, double mu, std::uint64_t seed) {
+  prep::LatticeSpec spec;
+  spec.nx = spec.ny = side;
+  spec.seed = seed;
+  auto sample = prep::square_lattice<Sim::rotating>(spec);
+  std::mt19937_64 rng(seed);
+  prep::random_velocities(sample.particles, 0.05 * double(sample.particles.size()), rng);
+  typename Sim::LawType::Params prm;
+  prm.normal.kn = 1e4 * sigma0;
+  if constexpr (Sim::rotating) prm.tangential.mu = mu;
+  double m_min = 1e300;
+  for (double m : sample.particles.mass) m_min = std::min(m_min, m);
+  const double dt = 0.02 * std::sqrt(m_min / prm.normal.kn);
+  const auto control = cell::Control::isotropic(sigma0, cell::Controlled::default_mass(sample.particles));
+  return Sim(typename Sim::LawType(prm), cell::Controlled(sample.h, control),
+             search::VerletList(0.025), std::move(sample.particles), dt);
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(frictional_compression_reaches_and_holds_the_target_stress) {
+  auto sim = compressed_gas<catalogue::FrictionalControlled>(16, 0.5, 4);  // N = 256
+  const auto st = prep::run_to_equilibrium(sim, prep::EquilibriumRule{}, [](const auto&) {});
+  BOOST_TEST_MESSAGE("mu = 0.5, N = 256: equilibrium after " << st.steps << " steps, e = "
+                                                             << st.void_ratio);
+  BOOST_REQUIRE(st.converged);
+  for (int check = 0; check < 20; ++check) {
+    const Mat2 s = sim.stress();
+    BOOST_TEST(std::abs(s(0, 0) / sigma0 - 1.0) <= stress_tolerance, "check " << check);
+    BOOST_TEST(std::abs(s(1, 1) / sigma0 - 1.0) <= stress_tolerance, "check " << check);
+    sim.run(2000);
+  }
+  const auto c = measure::coordination(sim);
+  BOOST_TEST_MESSAGE("Z* = " << c.z_star << ", x0 = " << c.rattler_fraction);
+  BOOST_TEST(c.z_star > 3.0);  // frictional packings are hypostatic relative to 4
+  BOOST_TEST(c.z_star < 4.0);
+}
+
+BOOST_AUTO_TEST_CASE(frictionless_compression_ends_isostatic) {
+  auto sim = compressed_gas<catalogue::FrictionlessControlled>(20, 0.0, 9);  // N = 400
+  const auto st = prep::run_to_equilibrium(sim, prep::EquilibriumRule{}, [](const auto&) {});
+  BOOST_REQUIRE(st.converged);
+  const auto c = measure::coordination(sim);
+  const double e = measure::void_ratio(sim.particles().radius, sim.cell().area());
+  BOOST_TEST_MESSAGE("mu = 0, N = 400: " << st.steps << " steps, e = " << e << ", Z* = "
+                                         << c.z_star << ", x0 = " << c.rattler_fraction);
+  BOOST_TEST(std::abs(c.z_star - 4.0) <= 0.1);
+  BOOST_TEST(e > 0.17);  // the study's frictionless packing: e = 0.1865
+  BOOST_TEST(e < 0.20);
+}

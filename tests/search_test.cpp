@@ -1,0 +1,100 @@
+// Neighbour searches: each one finds exactly the contacts of the brute-force reference.
+#define BOOST_TEST_MODULE neighbour search
+#include <boost/test/unit_test.hpp>
+
+#include <tuple>
+#include <vector>
+
+#include "gdem/catalogue.hpp"
+#include "gdem/core/minimum_image.hpp"
+#include "support.hpp"
+
+using namespace gdem;
+
+namespace {
+using Entry = std::tuple<std::uint32_t, std::uint32_t, double, double>;
+
+// The overlapping pairs of a list (i, j, image shift), in list order.
+std::vector<Entry> touching(const PairList& l, const std::vector<Vec2>& s,
+                            const std::vector<double>& radius, const Mat2& h) {
+  std::vector<Entry> out;
+  for (std::size_t k = 0; k < l.size(); ++k) {
+    const auto i = l.i[k], j = l.j[k];
+    const double reach = radius[i] + radius[j];
+    if ((h * (s[j] - s[i] + l.shift[k])).squaredNorm() < reach * reach)
+      out.emplace_back(i, j, l.shift[k].x(), l.shift[k].y());
+  }
+  return out;
+}
+
+struct Scene {
+  const char* name;
+  double void_ratio;
+  double gamma;
+};
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(every_search_finds_the_brute_force_contacts_in_skewed_cells) {
+  const Scene scenes[] = {{"dense square", 0.15, 0.0},  {"dense sheared", 0.2, 0.35},
+                          {"dense skewed back", 0.2, -0.5}, {"dense very skewed", 0.2, 1.3},
+                          {"dilute sheared", 3.0, 0.45},    {"dilute square", 8.0, 0.0}};
+  for (const auto& sc : scenes) {
+    for (std::uint64_t seed : {1u, 2u, 3u}) {
+      auto p = test::random_discs<false>(600, 0.1, 0.3, seed);  // size ratio 3
+      const Mat2 h = test::sheared(test::side_for_void_ratio(p, sc.void_ratio), sc.gamma);
+      PairList brute, cells, verlet;
+      search::BruteForce{}.build(p.s, p.radius, h, brute);
+      search::CellList{}.build(p.s, p.radius, h, cells);
+      search::VerletList vl(0.07);
+      vl.build(p.s, p.radius, h, verlet);
+      const auto ref = touching(brute, p.s, p.radius, h);
+      BOOST_TEST_INFO(sc.name << " seed " << seed);
+      BOOST_TEST(ref.size() == brute.size());  // brute force keeps only overlapping pairs
+      BOOST_TEST(ref.size() > (sc.void_ratio < 1.0 ? 600u : 5u));
+      BOOST_TEST((touching(cells, p.s, p.radius, h) == ref));
+      BOOST_TEST(cells.size() == brute.size());
+      BOOST_TEST((touching(verlet, p.s, p.radius, h) == ref));
+      BOOST_TEST(verlet.size() > brute.size());  // the skin keeps near pairs too
+    }
+  }
+}
+
+BOOST_AUTO_TEST_CASE(verlet_list_never_misses_a_contact_while_the_cell_shears) {
+  // A sheared, agitated gas: at every step the list's touching pairs are the brute-force
+  // contacts of the current positions, and the list is rebuilt only now and then.
+  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet,
+                         cell::Controlled, search::VerletList>;
+  auto p = test::random_discs<false>(400, 0.1, 0.25, 5, 2.0);
+  const double side = test::side_for_void_ratio(p, 0.4);
+  cell::Control shear;
+  shear.velocity_gradient(0, 1) = 3.0;   // fast shear: several remaps in the run
+  shear.velocity_gradient(1, 1) = -0.2;  // and a slow compression
+  Sim sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear),
+          search::VerletList(0.05), std::move(p), 2e-4);
+  std::size_t checked = 0;
+  for (int n = 0; n < 1500; ++n) {
+    sim.step();
+    auto s = sim.particles().s;
+    for (auto& x : s) x = Vec2(wrap_unit(x.x()), wrap_unit(x.y()));
+    PairList brute;
+    search::BruteForce{}.build(s, sim.particles().radius, sim.cell().h(), brute);
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> want, got;
+    for (std::size_t k = 0; k < brute.size(); ++k) want.emplace_back(brute.i[k], brute.j[k]);
+    for (const auto& [i, j, sx, sy] :
+         touching(sim.pairs(), sim.particles().s, sim.particles().radius, sim.cell().h())) {
+      (void)sx;
+      (void)sy;
+      got.emplace_back(i, j);
+    }
+    BOOST_TEST((got == want), "step " << n);
+    checked += want.size();
+  }
+  BOOST_TEST(checked > 1500u * 100u);
+  BOOST_TEST(sim.cell().accumulated_strain()(0, 1) > 0.5);
+  BOOST_TEST(sim.search().builds() < 1500u / 4u);
+  BOOST_TEST(sim.search().builds() > 5u);
+}
+
+BOOST_AUTO_TEST_CASE(verlet_list_refuses_a_zero_skin) {
+  BOOST_CHECK_THROW(search::VerletList(0.0), std::invalid_argument);
+}

@@ -1,0 +1,67 @@
+// Helpers shared by gdem's tests: small hand-built scenes and random packings.
+#pragma once
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "gdem/catalogue.hpp"
+#include "gdem/core/particles.hpp"
+
+namespace gdem::test {
+
+struct Disc {
+  Vec2 r;  ///< physical position
+  double radius;
+  Vec2 v = Vec2::Zero();
+  double omega = 0.0;
+};
+
+/// Particles at physical positions in cell h (converted to reduced coordinates).
+template <bool R>
+Particles<R> discs(const Mat2& h, const std::vector<Disc>& list, double rho = 1.0) {
+  Particles<R> p;
+  const Mat2 hi = h.inverse();
+  for (const auto& d : list) {
+    p.add(hi * d.r, d.radius, rho);
+    p.v.back() = d.v;
+    if constexpr (R) p.angular.omega.back() = d.omega;
+  }
+  return p;
+}
+
+/// A square cell of side L.
+inline Mat2 square(double l) { return l * Mat2::Identity(); }
+
+/// A sheared cell: a1 = (L, 0), a2 = (gamma L, L).
+inline Mat2 sheared(double l, double gamma) {
+  Mat2 h;
+  h << l, gamma * l, 0.0, l;
+  return h;
+}
+
+/// n discs with radii uniform in [r_min, r_max] at uniformly random reduced positions of
+/// cell h (overlaps allowed: a snapshot, not an equilibrium state).
+template <bool R>
+Particles<R> random_discs(std::size_t n, double r_min, double r_max, std::uint64_t seed,
+                          double v_scale = 0.0, double rho = 1.0) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Particles<R> p;
+  for (std::size_t k = 0; k < n; ++k) {
+    p.add(Vec2(u(rng), u(rng)), r_min + (r_max - r_min) * u(rng), rho);
+    p.v.back() = v_scale * Vec2(u(rng) - 0.5, u(rng) - 0.5);
+    if constexpr (R) p.angular.omega.back() = v_scale * (u(rng) - 0.5);
+  }
+  return p;
+}
+
+/// Side of the square cell that holds the discs of `p` at void ratio e.
+template <bool R>
+double side_for_void_ratio(const Particles<R>& p, double e) {
+  double a = 0.0;
+  for (double r : p.radius) a += pi * r * r;
+  return std::sqrt((1.0 + e) * a);
+}
+
+}  // namespace gdem::test

@@ -1,0 +1,102 @@
+// Only what the scene requires exists: compile-time checks on state and storage, and a full
+// instantiation of every configuration in the catalogue.
+#define BOOST_TEST_MODULE traits
+#include <boost/test/unit_test.hpp>
+
+#include <cmath>
+#include <type_traits>
+
+#include "gdem/catalogue.hpp"
+#include "gdem/prep/lattice.hpp"
+
+using namespace gdem;
+
+// Every named configuration, instantiated in full (all member functions).
+template class gdem::Simulation<contact::LinearFrictionless, integrate::Gear3, cell::Fixed,
+                                search::VerletList>;
+template class gdem::Simulation<contact::LinearFrictional, integrate::Gear3, cell::Fixed,
+                                search::VerletList>;
+template class gdem::Simulation<contact::LinearFrictionless, integrate::Gear3, cell::Controlled,
+                                search::VerletList>;
+template class gdem::Simulation<contact::LinearFrictional, integrate::Gear3, cell::Controlled,
+                                search::VerletList>;
+static_assert(std::is_same_v<catalogue::FrictionalControlled,
+                             Simulation<contact::LinearFrictional, integrate::Gear3,
+                                        cell::Controlled, search::VerletList>>);
+
+// A frictionless scene: no tangential history, no angular state, no angular derivatives.
+using Frictionless = catalogue::FrictionlessFixed;
+static_assert(!Frictionless::rotating, "a frictionless scene must not rotate");
+static_assert(!Frictionless::stores_history, "a frictionless scene must store no contact history");
+static_assert(std::is_empty_v<Frictionless::HistoryStore>);
+static_assert(std::is_empty_v<AngularState<false>>);
+static_assert(sizeof(Particles<false>) + sizeof(AngularState<true>) <= sizeof(Particles<true>),
+              "the angular arrays must exist only in rotating scenes");
+static_assert(std::is_empty_v<decltype(integrate::Gear3::Data<false>::angular)>);
+static_assert(sizeof(integrate::Gear3::Data<false>) < sizeof(integrate::Gear3::Data<true>));
+static_assert(std::is_empty_v<integrate::VelocityVerlet::Data<true>>);
+static_assert(std::is_empty_v<integrate::SymplecticEuler::Data<true>>);
+
+// A frictional scene has both.
+using Frictional = catalogue::FrictionalFixed;
+static_assert(Frictional::rotating && Frictional::stores_history);
+
+// A fixed cell has no cell dynamics: no rates, no mass, no control; just h and its inverse.
+static_assert(!cell::Fixed::deforming, "a fixed cell must not deform");
+static_assert(sizeof(cell::Fixed) <= 2 * sizeof(Mat2) + alignof(Mat2),
+              "a fixed cell holds h, h^-1 and the area only");
+template <class C>
+concept HasCellDynamics = requires(const C& c) {
+  c.h_dot();
+  c.control();
+};
+static_assert(!HasCellDynamics<cell::Fixed> && HasCellDynamics<cell::Controlled>);
+static_assert(cell::Controlled::deforming);
+
+namespace {
+template <class Sim>
+void run_a_little() {
+  prep::LatticeSpec spec;
+  spec.nx = spec.ny = 8;
+  auto sample = prep::square_lattice<Sim::rotating>(spec);
+  for (std::size_t i = 0; i < sample.particles.size(); ++i)
+    sample.particles.v[i] = Vec2(std::sin(double(i)), std::cos(3.0 * double(i)));
+  const double dt = 1e-4;
+  auto make_cell = [&] {
+    if constexpr (Sim::CellType::deforming)
+      return cell::Controlled(sample.h, cell::Control::isotropic(1.0, 10.0));
+    else
+      return cell::Fixed(sample.h);
+  };
+  Sim sim(typename Sim::LawType{}, make_cell(), search::VerletList(0.05), sample.particles, dt);
+  sim.run(2000);
+  BOOST_TEST(sim.steps() == 2000u);
+  BOOST_TEST(sim.time() == 2000 * dt, boost::test_tools::tolerance(1e-12));
+  for (const auto& s : sim.particles().s) BOOST_TEST(std::isfinite(s.norm()));
+  BOOST_TEST(sim.pairs().size() > 0u);
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(every_catalogue_configuration_runs) {
+  run_a_little<catalogue::FrictionlessFixed>();
+  run_a_little<catalogue::FrictionalFixed>();
+  run_a_little<catalogue::FrictionlessControlled>();
+  run_a_little<catalogue::FrictionalControlled>();
+}
+
+BOOST_AUTO_TEST_CASE(a_frictionless_run_allocates_no_history_and_no_spin) {
+  prep::LatticeSpec spec;
+  spec.nx = spec.ny = 8;
+  auto sample = prep::square_lattice<false>(spec);
+  Frictionless sim(contact::LinearFrictionless{}, cell::Fixed(sample.h), search::VerletList(0.05),
+                   sample.particles, 1e-4);
+  sim.run(10);
+  BOOST_TEST(sim.pairs().size() > 0u);
+  static_assert(std::is_same_v<std::remove_cvref_t<decltype(sim.history())>,
+                               detail::NoStorage>);
+}
+
+template <class P>
+concept HasSpin = requires(P p) { p.angular.omega; };
+static_assert(!HasSpin<Particles<false>> && HasSpin<Particles<true>>,
+              "only rotating particles carry a spin");
