@@ -1,1 +1,5 @@
-
+# Google Benchmark micro-benchmarks (Debian's libbenchmark-dev).
+find_package(benchmark REQUIRED)
+add_executable(gdem-bench-contact contact_bench.cpp)
+target_link_libraries(gdem-bench-contact PRIVATE gdem::gdem benchmark::benchmark)
+gdem_warnings(gdem-bench-contact)

@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "gdem/catalogue.hpp"
+#include "gdem/io/progress.hpp"
 #include "gdem/measure/coordination.hpp"
 #include "gdem/measure/stress.hpp"
 #include "gdem/measure/void_ratio.hpp"
@@ -84,15 +85,15 @@ int run(const Options& o) {
                o.mu, o.kappa, dt);
   const auto t0 = std::chrono::steady_clock::now();
   prep::EquilibriumRule rule;
+  io::Progress progress("compress");
   const auto st = prep::run_to_equilibrium(sim, rule, [&](const prep::EquilibriumStatus& s) {
-    if (s.steps % 10000 != 0) return;
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::fprintf(stderr, "\rcompress: step %zu  p/sigma0 = %.5f  e = %.4f  Ek = %.2e  unbalanced = %.2e  %.2e steps/s   ",
-                 s.steps, s.pressure / sigma0, s.void_ratio, s.kinetic, s.unbalanced,
-                 double(s.steps) / wall);
+    char m[160];
+    std::snprintf(m, sizeof m, "p/sigma0 = %.5f  e = %.4f  Ek = %.1e  unbalanced = %.1e",
+                  s.pressure / sigma0, s.void_ratio, s.kinetic, s.unbalanced);
+    progress.update(-1.0, s.steps, m);
   });
+  progress.finish();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::fprintf(stderr, "\n");
   const auto c = measure::coordination(sim);
   const Mat2 sigma = sim.stress();
   std::printf("equilibrium      %s after %zu steps (%.1f s, %.3g particle-steps/s)\n",

@@ -1,0 +1,62 @@
+// One updating progress line on stderr for long stages: stage, % done, a measure, steps/s, ETA.
+#pragma once
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+namespace gdem::io {
+
+/// Prints "stage  42.0 %  p/sigma0 = 0.998  1.2e+05 steps/s  ETA 31 s" on stderr, at most
+/// every 0.5 s on a terminal (rewriting one line with '\r') and every 10 s otherwise (one
+/// line each, for log files). `finish()` ends the line.
+class Progress {
+ public:
+  explicit Progress(std::string stage)
+      : stage_(std::move(stage)), tty_(::isatty(STDERR_FILENO) == 1), start_(clock::now()),
+        last_(start_) {}
+
+  /// `done` in [0, 1], or negative when the end is not known in advance (an equilibrium).
+  void update(double done, std::size_t steps, const std::string& measure) {
+    const auto now = clock::now();
+    if (now - last_ < std::chrono::milliseconds(tty_ ? 500 : 10000)) return;
+    last_ = now;
+    const double wall = std::chrono::duration<double>(now - start_).count();
+    const double rate = wall > 0.0 ? double(steps) / wall : 0.0;
+    std::string line = stage_;
+    char buf[160];
+    if (done >= 0.0) {
+      std::snprintf(buf, sizeof buf, "  %5.1f %%", 100.0 * done);
+      line += buf;
+    } else {
+      std::snprintf(buf, sizeof buf, "  step %zu", steps);
+      line += buf;
+    }
+    line += "  " + measure;
+    std::snprintf(buf, sizeof buf, "  %.3g steps/s", rate);
+    line += buf;
+    if (done > 0.0 && done < 1.0) {
+      std::snprintf(buf, sizeof buf, "  ETA %.0f s", wall * (1.0 - done) / done);
+      line += buf;
+    }
+    if (tty_) std::fprintf(stderr, "\r%-110s", line.c_str());
+    else std::fprintf(stderr, "%s\n", line.c_str());
+    printed_ = true;
+  }
+
+  void finish() {
+    if (tty_ && printed_) std::fprintf(stderr, "\n");
+    printed_ = false;
+  }
+
+ private:
+  using clock = std::chrono::steady_clock;
+  std::string stage_;
+  bool tty_;
+  bool printed_ = false;
+  clock::time_point start_, last_;
+};
+
+}  // namespace gdem::io
