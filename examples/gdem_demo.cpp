@@ -46,13 +46,20 @@ Options parse(int argc, char** argv) {
     char* end = nullptr;
     const double x = std::strtod(v, &end);
     if (end == v || *end != '\0') usage(("not a number: " + std::string(a) + " " + v).c_str());
-    if (a == "--side" && x >= 4) o.side = std::size_t(x);
-    else if (a == "--mu" && x >= 0) o.mu = x;
-    else if (a == "--kappa" && x > 0) o.kappa = x;
-    else if (a == "--zeta" && x >= 0 && x < 1) o.zeta = x;
-    else if (a == "--dt-factor" && x > 0) o.dt_factor = x;
-    else if (a == "--seed" && x >= 0) o.seed = std::uint64_t(x);
-    else usage(("unknown option or bad value: " + std::string(a) + " " + v).c_str());
+    if (a == "--side" && x >= 4)
+      o.side = std::size_t(x);
+    else if (a == "--mu" && x >= 0)
+      o.mu = x;
+    else if (a == "--kappa" && x > 0)
+      o.kappa = x;
+    else if (a == "--zeta" && x >= 0 && x < 1)
+      o.zeta = x;
+    else if (a == "--dt-factor" && x > 0)
+      o.dt_factor = x;
+    else if (a == "--seed" && x >= 0)
+      o.seed = std::uint64_t(x);
+    else
+      usage(("unknown option or bad value: " + std::string(a) + " " + v).c_str());
   }
   return o;
 }
@@ -81,8 +88,8 @@ int run(const Options& o) {
   Sim sim(typename Sim::LawType(law), cell::Controlled(sample.h, control), search::VerletList(skin),
           std::move(p), dt);
 
-  std::fprintf(stderr, "gdem-demo: %zu discs, mu = %g, kappa = %g, dt = %.3g\n", sim.particles().size(),
-               o.mu, o.kappa, dt);
+  std::fprintf(stderr, "gdem-demo: %zu discs, mu = %g, kappa = %g, dt = %.3g\n",
+               sim.particles().size(), o.mu, o.kappa, dt);
   const auto t0 = std::chrono::steady_clock::now();
   prep::EquilibriumRule rule;
   io::Progress progress("compress");
@@ -99,7 +106,8 @@ int run(const Options& o) {
   std::printf("equilibrium      %s after %zu steps (%.1f s, %.3g particle-steps/s)\n",
               st.converged ? "reached" : "NOT reached", st.steps, wall,
               double(st.steps) * double(sim.particles().size()) / wall);
-  std::printf("void ratio e     %.4f\n", measure::void_ratio(sim.particles().radius, sim.cell().area()));
+  std::printf("void ratio e     %.4f\n",
+              measure::void_ratio(sim.particles().radius, sim.cell().area()));
   std::printf("contacts N_C     %zu\n", c.contacts);
   std::printf("Z                %.3f\n", c.z);
   std::printf("Z*               %.3f\n", c.z_star);

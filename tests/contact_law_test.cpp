@@ -71,8 +71,8 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(normal_force_is_spring_plus_dashpot, Law, Laws) {
   typename Law::History hist{};
   const double h = 2e-3, rate = 0.05, m = 0.5;
   const double expected = 2e4 * h + 2.0 * 0.3 * std::sqrt(2e4 * m) * rate;
-  BOOST_TEST(law.evaluate(pair_kinematics(h, rate, 0.0), hist, 1e-4).fn ==
-             expected, boost::test_tools::tolerance(round_off));
+  BOOST_TEST(law.evaluate(pair_kinematics(h, rate, 0.0), hist, 1e-4).fn == expected,
+             boost::test_tools::tolerance(round_off));
 }
 
 BOOST_AUTO_TEST_CASE(tangential_force_sticks_elastically_then_slides_at_coulomb_limit) {

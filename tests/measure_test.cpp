@@ -34,8 +34,8 @@ Sim hand_built() {
   contact::LinearFrictionless::Params prm;
   prm.normal.kn = 100.0;
   prm.normal.zeta = 0.0;
-  return Sim(contact::LinearFrictionless(prm), cell::Fixed(test::square(4.0)),
-             search::BruteForce{}, std::move(p), 1e-4);
+  return Sim(contact::LinearFrictionless(prm), cell::Fixed(test::square(4.0)), search::BruteForce{},
+             std::move(p), 1e-4);
 }
 }  // namespace
 

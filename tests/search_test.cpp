@@ -35,7 +35,7 @@ struct Scene {
 }  // namespace
 
 BOOST_AUTO_TEST_CASE(every_search_finds_the_brute_force_contacts_in_skewed_cells) {
-  const Scene scenes[] = {{"dense square", 0.15, 0.0},  {"dense sheared", 0.2, 0.35},
+  const Scene scenes[] = {{"dense square", 0.15, 0.0},      {"dense sheared", 0.2, 0.35},
                           {"dense skewed back", 0.2, -0.5}, {"dense very skewed", 0.2, 1.3},
                           {"dilute sheared", 3.0, 0.45},    {"dilute square", 8.0, 0.0}};
   for (const auto& sc : scenes) {
@@ -62,8 +62,8 @@ BOOST_AUTO_TEST_CASE(every_search_finds_the_brute_force_contacts_in_skewed_cells
 BOOST_AUTO_TEST_CASE(verlet_list_never_misses_a_contact_while_the_cell_shears) {
   // A sheared, agitated gas: at every step the list's touching pairs are the brute-force
   // contacts of the current positions, and the list is rebuilt only now and then.
-  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet,
-                         cell::Controlled, search::VerletList>;
+  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Controlled,
+                         search::VerletList>;
   auto p = test::random_discs<false>(400, 0.1, 0.25, 5, 2.0);
   const double side = test::side_for_void_ratio(p, 0.4);
   cell::Control shear;

@@ -31,7 +31,9 @@ Particles<R> discs(const Mat2& h, const std::vector<Disc>& list, double rho = 1.
 }
 
 /// A square cell of side L.
-inline Mat2 square(double l) { return l * Mat2::Identity(); }
+inline Mat2 square(double l) {
+  return l * Mat2::Identity();
+}
 
 /// A sheared cell: a1 = (L, 0), a2 = (gamma L, L).
 inline Mat2 sheared(double l, double gamma) {

@@ -92,11 +92,12 @@ BOOST_AUTO_TEST_CASE(a_frictionless_run_allocates_no_history_and_no_spin) {
                    sample.particles, 1e-4);
   sim.run(10);
   BOOST_TEST(sim.pairs().size() > 0u);
-  static_assert(std::is_same_v<std::remove_cvref_t<decltype(sim.history())>,
-                               detail::NoStorage>);
+  static_assert(std::is_same_v<std::remove_cvref_t<decltype(sim.history())>, detail::NoStorage>);
 }
 
 template <class P>
-concept HasSpin = requires(P p) { p.angular.omega; };
+concept HasSpin = requires(P p) {
+  p.angular.omega;
+};
 static_assert(!HasSpin<Particles<false>> && HasSpin<Particles<true>>,
               "only rotating particles carry a spin");

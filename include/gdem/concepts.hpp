@@ -13,26 +13,25 @@ namespace gdem {
 
 /// A contact law: the force between two touching discs. `L law; L::History hist;`
 ///
-/// | expression                         | meaning                                                  |
+/// | expression                         | meaning |
 /// |------------------------------------|----------------------------------------------------------|
-/// | `L::History`                       | per-contact state, default = fresh contact; empty if none |
-/// | `L::produces_torque`               | true if ft can be non-zero: the scene then rotates       |
-/// | `law.evaluate(kin, hist, dt)`      | `ContactForce` for one step; updates `hist` by one step  |
-/// | `law.friction_coefficient()`       | mu (0 if frictionless): sets the rattler rule            |
-/// | `law.normal_stiffness()`           | kN (force / length): sets the stability limit of dt      |
+/// | `L::History`                       | per-contact state, default = fresh contact; empty if none
+/// | | `L::produces_torque`               | true if ft can be non-zero: the scene then rotates | |
+/// `law.evaluate(kin, hist, dt)`      | `ContactForce` for one step; updates `hist` by one step  |
+/// | `law.friction_coefficient()`       | mu (0 if frictionless): sets the rattler rule | |
+/// `law.normal_stiffness()`           | kN (force / length): sets the stability limit of dt      |
 ///
 /// The driver calls `evaluate` only while the discs overlap, once per step, and resets
 /// `hist` to `History{}` as soon as they separate. dt = 0 evaluates without advancing history.
 template <class L>
 concept ContactLaw = std::default_initializable<typename L::History> &&
-                     std::copyable<typename L::History> &&
-                     requires(const L& law, const ContactKinematics& kin,
-                              typename L::History& hist, double dt) {
-                       { L::produces_torque } -> std::convertible_to<bool>;
-                       { law.evaluate(kin, hist, dt) } -> std::same_as<ContactForce>;
-                       { law.friction_coefficient() } -> std::convertible_to<double>;
-                       { law.normal_stiffness() } -> std::convertible_to<double>;
-                     };
+    std::copyable<typename L::History> &&
+    requires(const L& law, const ContactKinematics& kin, typename L::History& hist, double dt) {
+  { L::produces_torque } -> std::convertible_to<bool>;
+  { law.evaluate(kin, hist, dt) } -> std::same_as<ContactForce>;
+  { law.friction_coefficient() } -> std::convertible_to<double>;
+  { law.normal_stiffness() } -> std::convertible_to<double>;
+};
 
 /// A time stepper (integrator) for the discs' fluctuating motion, m dv~/dt = F.
 ///
@@ -42,8 +41,8 @@ concept ContactLaw = std::default_initializable<typename L::History> &&
 /// |                                   | for velocity-dependent forces)                           |
 /// | `S::template Data<rot>`           | the stepper's own per-disc arrays (higher derivatives)   |
 /// | `S::initialise(p, d, dt)`         | after the first force evaluation, before the first step  |
-/// | `S::predict(p, d, dt, h_inv)`     | moves discs to t + dt (s += h^-1 dr) before forces        |
-/// | `S::correct(p, d, dt, h_inv)`     | uses the new forces p.f (and torques) to finish the step |
+/// | `S::predict(p, d, dt, h_inv)`     | moves discs to t + dt (s += h^-1 dr) before forces | |
+/// `S::correct(p, d, dt, h_inv)`     | uses the new forces p.f (and torques) to finish the step |
 ///
 /// Rotations are integrated only when `p` is `Particles<true>`.
 template <class S, bool Rotating>
@@ -59,15 +58,15 @@ concept Stepper = StepperFor<S, false> && StepperFor<S, true>;
 
 /// A periodic cell: the 2x2 matrix h whose columns are the cell vectors.
 ///
-/// | expression                 | meaning                                                          |
+/// | expression                 | meaning |
 /// |----------------------------|------------------------------------------------------------------|
-/// | `C::deforming`             | false for a fixed cell: no affine field, no cell dynamics at all |
-/// | `c.h()`, `c.h_inv()`       | the cell matrix and its inverse                                  |
-/// | `c.area()`                 | det h                                                            |
-/// | `c.velocity_gradient()`    | L = hdot h^-1 (zero for a fixed cell)                            |
-/// | `c.predict(dt)`            | advances h to t + dt; returns k != 0 if it re-based the lattice  |
-/// |                            | (a2 -= k a1, Lees-Edwards remap): the driver then maps s_x += k s_y|
-/// | `c.correct(sigma, dt)`     | stress-controlled components respond to the internal stress     |
+/// | `C::deforming`             | false for a fixed cell: no affine field, no cell dynamics at all
+/// | | `c.h()`, `c.h_inv()`       | the cell matrix and its inverse | | `c.area()` | det h | |
+/// `c.velocity_gradient()`    | L = hdot h^-1 (zero for a fixed cell)                            |
+/// | `c.predict(dt)`            | advances h to t + dt; returns k != 0 if it re-based the lattice |
+/// |                            | (a2 -= k a1, Lees-Edwards remap): the driver then maps s_x += k
+/// s_y| | `c.correct(sigma, dt)`     | stress-controlled components respond to the internal stress
+/// |
 template <class C>
 concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt) {
   { C::deforming } -> std::convertible_to<bool>;

@@ -52,8 +52,7 @@ class Simulation {
   using SearchType = Search;
   using ParticleState = Particles<rotating>;
   using History = typename Law::History;
-  using HistoryStore =
-      std::conditional_t<stores_history, std::vector<History>, detail::NoStorage>;
+  using HistoryStore = std::conditional_t<stores_history, std::vector<History>, detail::NoStorage>;
 
   Simulation(Law law, Cell cell, Search search, ParticleState particles, double dt)
       : law_(std::move(law)),
@@ -215,8 +214,10 @@ class Simulation {
       }
       History scratch{};
       History& hist = [&]() -> History& {
-        if constexpr (stores_history) return history_[k];
-        else return scratch;
+        if constexpr (stores_history)
+          return history_[k];
+        else
+          return scratch;
       }();
       const ContactForce c = law_.evaluate(kin, hist, dt_history);
       Vec2 fi = -c.fn * n;
@@ -235,7 +236,8 @@ class Simulation {
 
   [[noreturn]] static void throw_coincident(std::size_t i, std::size_t j) {
     std::ostringstream m;
-    m << "discs " << i << " and " << j << " have the same position: the contact normal is undefined";
+    m << "discs " << i << " and " << j
+      << " have the same position: the contact normal is undefined";
     throw std::runtime_error(m.str());
   }
 

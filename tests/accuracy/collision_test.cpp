@@ -11,7 +11,8 @@
 #include "support.hpp"
 
 using namespace gdem;
-using Steppers = boost::mpl::list<integrate::Gear3, integrate::VelocityVerlet, integrate::SymplecticEuler>;
+using Steppers =
+    boost::mpl::list<integrate::Gear3, integrate::VelocityVerlet, integrate::SymplecticEuler>;
 
 namespace {
 
@@ -95,8 +96,8 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(restitution_and_duration_match_the_linear_dashpot,
     const auto fine = collide<Step>(zeta, 0.002, kn);
     BOOST_TEST(std::abs(fine.restitution - exact.restitution) <= 0.1 * restitution_tolerance,
                "zeta " << zeta << " fine " << fine.restitution);
-    BOOST_TEST(std::abs(fine.duration - exact.duration) <=
-                   0.1 * duration_tolerance_in_steps<Step> * dt,
-               "zeta " << zeta << " fine " << fine.duration);
+    BOOST_TEST(
+        std::abs(fine.duration - exact.duration) <= 0.1 * duration_tolerance_in_steps<Step> * dt,
+        "zeta " << zeta << " fine " << fine.duration);
   }
 }

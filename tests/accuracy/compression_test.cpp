@@ -33,7 +33,8 @@ Sim compressed_gas(std::size_t side, double mu, std::uint64_t seed) {
   double m_min = 1e300;
   for (double m : sample.particles.mass) m_min = std::min(m_min, m);
   const double dt = 0.02 * std::sqrt(m_min / prm.normal.kn);
-  const auto control = cell::Control::isotropic(sigma0, cell::Controlled::default_mass(sample.particles));
+  const auto control =
+      cell::Control::isotropic(sigma0, cell::Controlled::default_mass(sample.particles));
   return Sim(typename Sim::LawType(prm), cell::Controlled(sample.h, control),
              search::VerletList(0.025), std::move(sample.particles), dt);
 }
@@ -42,8 +43,8 @@ Sim compressed_gas(std::size_t side, double mu, std::uint64_t seed) {
 BOOST_AUTO_TEST_CASE(frictional_compression_reaches_and_holds_the_target_stress) {
   auto sim = compressed_gas<catalogue::FrictionalControlled>(16, 0.5, 4);  // N = 256
   const auto st = prep::run_to_equilibrium(sim, prep::EquilibriumRule{}, [](const auto&) {});
-  BOOST_TEST_MESSAGE("mu = 0.5, N = 256: equilibrium after " << st.steps << " steps, e = "
-                                                             << st.void_ratio);
+  BOOST_TEST_MESSAGE("mu = 0.5, N = 256: equilibrium after " << st.steps
+                                                             << " steps, e = " << st.void_ratio);
   BOOST_REQUIRE(st.converged);
   for (int check = 0; check < 20; ++check) {
     const Mat2 s = sim.stress();
@@ -63,8 +64,8 @@ BOOST_AUTO_TEST_CASE(frictionless_compression_ends_isostatic) {
   BOOST_REQUIRE(st.converged);
   const auto c = measure::coordination(sim);
   const double e = measure::void_ratio(sim.particles().radius, sim.cell().area());
-  BOOST_TEST_MESSAGE("mu = 0, N = 400: " << st.steps << " steps, e = " << e << ", Z* = "
-                                         << c.z_star << ", x0 = " << c.rattler_fraction);
+  BOOST_TEST_MESSAGE("mu = 0, N = 400: " << st.steps << " steps, e = " << e << ", Z* = " << c.z_star
+                                         << ", x0 = " << c.rattler_fraction);
   BOOST_TEST(std::abs(c.z_star - 4.0) <= 0.1);
   BOOST_TEST(e > 0.17);  // the study's frictionless packing: e = 0.1865
   BOOST_TEST(e < 0.20);

@@ -15,7 +15,8 @@
 #include "support.hpp"
 
 using namespace gdem;
-using Steppers = boost::mpl::list<integrate::Gear3, integrate::VelocityVerlet, integrate::SymplecticEuler>;
+using Steppers =
+    boost::mpl::list<integrate::Gear3, integrate::VelocityVerlet, integrate::SymplecticEuler>;
 
 namespace {
 
@@ -87,8 +88,10 @@ constexpr double order_tolerance = 0.15;
 // evaluate it with a velocity half a step old and drop to first order.
 template <class Step>
 constexpr double expected_order(bool damped) {
-  if constexpr (std::is_same_v<Step, integrate::Gear3>) return damped ? 3.0 : 4.0;
-  else return damped ? 1.0 : double(Step::order);
+  if constexpr (std::is_same_v<Step, integrate::Gear3>)
+    return damped ? 3.0 : 4.0;
+  else
+    return damped ? 1.0 : double(Step::order);
 }
 
 }  // namespace
@@ -109,7 +112,8 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(observed_order_with_velocity_dependent_forces, Ste
 
 namespace {
 template <class Step>
-constexpr double energy_bound = 0.0;  // max |E(t) - E(0)| / E(0) over 1e5 steps, dt = 0.02 sqrt(m/kN)
+constexpr double energy_bound =
+    0.0;  // max |E(t) - E(0)| / E(0) over 1e5 steps, dt = 0.02 sqrt(m/kN)
 // Measured: Gear 5.8e-5, velocity Verlet 4.8e-5, symplectic Euler 9.7e-4 (whose reported
 // velocity lags half a step, so its kinetic energy is off by O(dt)); bounds about 3x that.
 template <>

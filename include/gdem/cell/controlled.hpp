@@ -14,10 +14,11 @@ namespace gdem::cell {
 /// How each component h_ab of the cell matrix is driven.
 struct Control {
   enum class Mode { strain, stress };
-  std::array<std::array<Mode, 2>, 2> mode{{{Mode::strain, Mode::strain},
-                                           {Mode::strain, Mode::strain}}};
+  std::array<std::array<Mode, 2>, 2> mode{
+      {{Mode::strain, Mode::strain}, {Mode::strain, Mode::strain}}};
   Mat2 velocity_gradient = Mat2::Zero();  ///< strain components: hdot_ab = (L h)_ab (1/time)
-  Mat2 target_stress = Mat2::Zero();      ///< stress components: sigma_ext (force/length), compression > 0
+  Mat2 target_stress =
+      Mat2::Zero();              ///< stress components: sigma_ext (force/length), compression > 0
   double mass = 0.0;             ///< cell mass M (mass units); 0 is invalid: see `default_mass`
   double damping = 0.0;          ///< nu (1/time): the cell equation's damping term -M nu hdot
   double max_strain_rate = 0.0;  ///< cap on |hdot_ab| / |h column b| (1/time); 0 = no cap
@@ -145,7 +146,8 @@ class Controlled {
   }
   void update() {
     area_ = h_.determinant();
-    if (!(area_ > 0.0)) throw std::runtime_error("cell: the cell collapsed or inverted (det h <= 0)");
+    if (!(area_ > 0.0))
+      throw std::runtime_error("cell: the cell collapsed or inverted (det h <= 0)");
     h_inv_ = h_.inverse();
     l_ = h_dot_ * h_inv_;
   }

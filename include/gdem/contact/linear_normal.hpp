@@ -22,8 +22,8 @@ namespace gdem::contact {
 class LinearNormal {
  public:
   struct Params {
-    double kn = 1e4;   ///< normal stiffness kN
-    double zeta = 0.7; ///< damping ratio
+    double kn = 1e4;    ///< normal stiffness kN
+    double zeta = 0.7;  ///< damping ratio
   };
 
   LinearNormal() = default;

@@ -10,7 +10,9 @@
 namespace gdem {
 
 /// The integer image offset that brings the reduced separation ds into [-1/2, 1/2]^2.
-inline Vec2 image_shift(const Vec2& ds) { return {-std::nearbyint(ds.x()), -std::nearbyint(ds.y())}; }
+inline Vec2 image_shift(const Vec2& ds) {
+  return {-std::nearbyint(ds.x()), -std::nearbyint(ds.y())};
+}
 
 /// Wraps a reduced coordinate into [0, 1).
 inline double wrap_unit(double x) {

@@ -54,7 +54,8 @@ struct Gear3 {
 
   /// Sets the time derivatives of the accelerations (linear and angular) at the start.
   template <bool R>
-  static void set_jerk(Data<R>& d, const std::vector<Vec2>& jerk, const std::vector<double>& angular) {
+  static void set_jerk(Data<R>& d, const std::vector<Vec2>& jerk,
+                       const std::vector<double>& angular) {
     d.b = jerk;
     if constexpr (R) d.angular.beta = angular;
   }

@@ -15,7 +15,9 @@ namespace gdem::io {
 class Progress {
  public:
   explicit Progress(std::string stage)
-      : stage_(std::move(stage)), tty_(::isatty(STDERR_FILENO) == 1), start_(clock::now()),
+      : stage_(std::move(stage)),
+        tty_(::isatty(STDERR_FILENO) == 1),
+        start_(clock::now()),
         last_(start_) {}
 
   /// `done` in [0, 1], or negative when the end is not known in advance (an equilibrium).
@@ -41,8 +43,10 @@ class Progress {
       std::snprintf(buf, sizeof buf, "  ETA %.0f s", wall * (1.0 - done) / done);
       line += buf;
     }
-    if (tty_) std::fprintf(stderr, "\r%-110s", line.c_str());
-    else std::fprintf(stderr, "%s\n", line.c_str());
+    if (tty_)
+      std::fprintf(stderr, "\r%-110s", line.c_str());
+    else
+      std::fprintf(stderr, "%s\n", line.c_str());
     printed_ = true;
   }
 

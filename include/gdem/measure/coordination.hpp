@@ -19,15 +19,17 @@ struct Coordination {
 
 /// The rattler rule: in equilibrium a disc needs at least 3 contacts without friction and
 /// 2 with friction (mu > 0) to carry force.
-inline int min_contacts_for(double mu) { return mu > 0.0 ? 2 : 3; }
+inline int min_contacts_for(double mu) {
+  return mu > 0.0 ? 2 : 3;
+}
 
 /// Counts contacts and removes rattlers iteratively: a disc with fewer than `min_contacts`
 /// contacts among the remaining discs is a rattler; removing it lowers its neighbours'
 /// counts, which may make them rattlers in turn, until no disc changes. `contacts` are the
 /// force-carrying pairs (i, j).
-inline Coordination coordination(std::size_t n,
-                                 const std::vector<std::pair<std::uint32_t, std::uint32_t>>& contacts,
-                                 int min_contacts) {
+inline Coordination coordination(
+    std::size_t n, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& contacts,
+    int min_contacts) {
   Coordination c;
   c.contacts = contacts.size();
   if (n == 0) return c;

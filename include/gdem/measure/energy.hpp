@@ -23,12 +23,14 @@ double kinetic_energy(const Particles<R>& p) {
 /// a free disc keeps its spin forever, so an equilibrium test must leave it out.
 /// `in_contact[i]` is non-zero if disc i has at least one contact.
 template <bool R>
-double kinetic_energy_without_free_spin(const Particles<R>& p, const std::vector<char>& in_contact) {
+double kinetic_energy_without_free_spin(const Particles<R>& p,
+                                        const std::vector<char>& in_contact) {
   double e = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i) e += 0.5 * p.mass[i] * p.v[i].squaredNorm();
   if constexpr (R)
     for (std::size_t i = 0; i < p.size(); ++i)
-      if (in_contact[i]) e += 0.5 * p.angular.omega[i] * p.angular.omega[i] / p.angular.inv_inertia[i];
+      if (in_contact[i])
+        e += 0.5 * p.angular.omega[i] * p.angular.omega[i] / p.angular.inv_inertia[i];
   return e;
 }
 

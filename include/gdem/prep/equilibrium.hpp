@@ -31,13 +31,13 @@ struct EquilibriumRule {
 };
 
 struct EquilibriumStatus {
-  std::size_t steps = 0;        ///< steps taken in this stage
-  double stress_error = 0.0;    ///< max |sigma_ab - sigma_ext_ab| / sigma0 over controlled components
-  double unbalanced = 0.0;      ///< unbalanced-force ratio
-  double kinetic = 0.0;         ///< E_k (without free spin) / (N sigma0 d^2)
-  double pressure = 0.0;        ///< (sigma_xx + sigma_yy) / 2
+  std::size_t steps = 0;      ///< steps taken in this stage
+  double stress_error = 0.0;  ///< max |sigma_ab - sigma_ext_ab| / sigma0 over controlled components
+  double unbalanced = 0.0;    ///< unbalanced-force ratio
+  double kinetic = 0.0;       ///< E_k (without free spin) / (N sigma0 d^2)
+  double pressure = 0.0;      ///< (sigma_xx + sigma_yy) / 2
   double void_ratio = 0.0;
-  std::size_t passed = 0;       ///< consecutive checks that met the rule
+  std::size_t passed = 0;  ///< consecutive checks that met the rule
   bool converged = false;
 };
 
@@ -50,7 +50,8 @@ EquilibriumStatus equilibrium_status(const Sim& sim) {
   for (int a = 0; a < 2; ++a)
     for (int b = 0; b < 2; ++b)
       if (ctl.is_stress(a, b))
-        st.stress_error = std::max(st.stress_error, std::abs(sigma(a, b) - ctl.target_stress(a, b)));
+        st.stress_error =
+            std::max(st.stress_error, std::abs(sigma(a, b) - ctl.target_stress(a, b)));
   st.stress_error /= sigma0;
   st.unbalanced = measure::unbalanced_force_ratio(sim);
   const auto& p = sim.particles();
@@ -74,8 +75,8 @@ EquilibriumStatus run_to_equilibrium(Sim& sim, const EquilibriumRule& rule, Obse
     sim.run(rule.check_every);
     steps += rule.check_every;
     st = equilibrium_status(sim);
-    const bool ok = st.stress_error <= rule.stress_tolerance && st.unbalanced <= rule.unbalanced_force &&
-                    st.kinetic <= rule.kinetic_energy;
+    const bool ok = st.stress_error <= rule.stress_tolerance &&
+                    st.unbalanced <= rule.unbalanced_force && st.kinetic <= rule.kinetic_energy;
     passed = ok ? passed + 1 : 0;
     st.steps = steps;
     st.passed = passed;

@@ -34,7 +34,8 @@ class VerletList {
     if (!valid_ || s.size() != s_build_.size()) return true;
     const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
     double d2 = 0.0;
-    for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, (h * (s[i] - s_build_[i])).squaredNorm());
+    for (std::size_t i = 0; i < s.size(); ++i)
+      d2 = std::max(d2, (h * (s[i] - s_build_[i])).squaredNorm());
     return 2.0 * std::sqrt(d2) + stretch * (2.0 * r_max_ + skin()) >= skin();
   }
 
