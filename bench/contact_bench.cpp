@@ -16,7 +16,7 @@ std::vector<ContactKinematics> sample_kinematics(std::size_t n) {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<ContactKinematics> k(n);
-  for (auto& x : k) x = {1e-3 * u(rng), u(rng) - 0.5, u(rng) - 0.5, 0.02 + 0.05 * u(rng)};
+  for (auto& x : k) x = {1e-3 * u(rng), u(rng) - 0.5, u(rng) - 0.5, 0.02 + 0.05 * u(rng), 1e-5 * (u(rng) - 0.5)};
   return k;
 }
 
@@ -29,7 +29,7 @@ void contact_kernel(benchmark::State& state) {
   for (auto _ : state) {
     double sum = 0.0;
     for (std::size_t i = 0; i < kin.size(); ++i) {
-      const auto c = law.evaluate(kin[i], hist[i], 4e-5);
+      const auto c = law.evaluate(kin[i], hist[i]);
       sum += c.fn + c.ft;
     }
     benchmark::DoNotOptimize(sum);

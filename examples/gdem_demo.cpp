@@ -24,13 +24,14 @@ struct Options {
   double kappa = 1e4;
   double zeta = 0.7;
   double dt_factor = 0.02;
+  double cell_damping = 0.2;
   std::uint64_t seed = 1;
 };
 
 [[noreturn]] void usage(const char* msg) {
   std::fprintf(stderr,
                "%s\nusage: gdem-demo [--side N] [--mu MU] [--kappa K] [--zeta Z] [--dt-factor F] "
-               "[--seed S]\n  prepares side^2 discs by isotropic compression to sigma0 = 1 and "
+               "[--seed S] [--cell-damping ZC]\n  (ZC: cell damping as a fraction of the critical damping of the cell mode, default 0.2)\n  prepares side^2 discs by isotropic compression to sigma0 = 1 and "
                "prints e, contacts, Z, Z*, pressure\n",
                msg);
   std::exit(2);
@@ -58,6 +59,8 @@ Options parse(int argc, char** argv) {
       o.dt_factor = x;
     else if (a == "--seed" && x >= 0)
       o.seed = std::uint64_t(x);
+    else if (a == "--cell-damping" && x >= 0)
+      o.cell_damping = x;
     else
       usage(("unknown option or bad value: " + std::string(a) + " " + v).c_str());
   }
@@ -93,7 +96,7 @@ int run(const Options& o) {
   const auto t0 = std::chrono::steady_clock::now();
   prep::EquilibriumRule rule;
   io::Progress progress("compress");
-  const auto st = prep::run_to_equilibrium(sim, rule, [&](const prep::EquilibriumStatus& s) {
+  const auto st = prep::run_to_equilibrium(sim, rule, o.cell_damping, [&](const prep::EquilibriumStatus& s) {
     char m[160];
     std::snprintf(m, sizeof m, "p/sigma0 = %.5f  e = %.4f  Ek = %.1e  unbalanced = %.1e",
                   s.pressure / sigma0, s.void_ratio, s.kinetic, s.unbalanced);

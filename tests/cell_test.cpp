@@ -33,6 +33,8 @@ Vec2 pair_force(const Mat2& h, const Mat2& l, const Vec2& sa, const Vec2& d, con
   auto p = test::discs<true>(h, {{ra, 0.3, va, 0.4}, {ra + d, 0.25, vb, -0.2}});
   ShearSim sim(Law{}, cell::Controlled(h, flow(l)), search::CellList{}, std::move(p), 1e-5);
   BOOST_REQUIRE(sim.pairs().size() == 1u);
+  sim.run(3);  // the tangential spring loads from the spins and the affine slip
+  BOOST_REQUIRE(sim.history()[0].u != 0.0);
   return sim.particles().f[0];
 }
 }  // namespace
@@ -118,6 +120,13 @@ BOOST_AUTO_TEST_CASE(shear_through_remaps_keeps_contacts_and_springs) {
       if (sim.history()[k].u != 0.0) u[{sim.pairs().i[k], sim.pairs().j[k]}] = sim.history()[k].u;
     return u;
   };
+  // Contacts overlapping by more than any affine change of distance in this run (< 0.01)
+  // stay closed throughout: their springs hold the whole affine slip.
+  std::map<std::pair<unsigned, unsigned>, Vec2> branch0;
+  const auto& rad = sim.particles().radius;
+  sim.for_each_contact([&](auto i, auto j, const Vec2& r, const Vec2&) {
+    if (rad[i] + rad[j] - r.norm() > 0.01) branch0[{i, j}] = r;
+  });
   sim.run(5);
   int remaps_seen = 0;
   double last_hxy = sim.cell().h()(0, 1);
@@ -142,6 +151,19 @@ BOOST_AUTO_TEST_CASE(shear_through_remaps_keeps_contacts_and_springs) {
     BOOST_TEST(worst < 50.0);  // kN = 1e4, one step of affine motion moves < 1e-5 * 6
   }
   BOOST_TEST(remaps_seen == 1);
+  // Each spring of a contact that lasted the whole run holds the accumulated affine slip,
+  // u = int (L r) . t dt ~ -gamma r_y^2 / |r| (t = n rotated by +90 degrees).
+  const double gamma = sim.cell().accumulated_strain()(0, 1);
+  std::size_t checked = 0;
+  for (const auto& [key, u] : snapshot()) {
+    if (!branch0.count(key)) continue;
+    const Vec2 r = branch0[key];
+    const double expected = -gamma * r.y() * r.y() / r.norm();
+    if (std::abs(expected) < 1e-4) continue;
+    BOOST_TEST(u == expected, tt::tolerance(0.05));
+    ++checked;
+  }
+  BOOST_TEST(checked > 100u);
   BOOST_TEST(sim.cell().accumulated_strain()(0, 1) == 805 * 2.0 * 1e-5, tt::tolerance(1e-9));
 }
 

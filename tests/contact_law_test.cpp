@@ -26,8 +26,9 @@ PairSim<Law> two_discs(double gap, Vec2 v1, double omega0 = 0.0) {
   return PairSim<Law>(Law{}, cell::Fixed(h), search::BruteForce{}, std::move(p), 1e-4);
 }
 
-ContactKinematics pair_kinematics(double overlap, double rate, double slip) {
-  return {overlap, rate, slip, 0.5};
+// One step of a pair with reduced mass 1/2: overlap, its rate, and a slip rate held for dt.
+ContactKinematics pair_kinematics(double overlap, double rate, double slip_rate, double dt = 1e-4) {
+  return {overlap, rate, slip_rate, 0.5, slip_rate * dt};
 }
 }  // namespace
 
@@ -58,7 +59,7 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(normal_force_is_never_attractive, Law, Laws) {
   const Law law{};
   typename Law::History hist{};
   // Receding fast with a small overlap: the spring-dashpot sum is negative, the force is 0.
-  const auto c = law.evaluate(pair_kinematics(1e-4, -10.0, 0.0), hist, 1e-4);
+  const auto c = law.evaluate(pair_kinematics(1e-4, -10.0, 0.0, 1e-4), hist);
   BOOST_TEST(c.fn == 0.0);
   BOOST_TEST(c.ft == 0.0);
 }
@@ -71,7 +72,7 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(normal_force_is_spring_plus_dashpot, Law, Laws) {
   typename Law::History hist{};
   const double h = 2e-3, rate = 0.05, m = 0.5;
   const double expected = 2e4 * h + 2.0 * 0.3 * std::sqrt(2e4 * m) * rate;
-  BOOST_TEST(law.evaluate(pair_kinematics(h, rate, 0.0), hist, 1e-4).fn == expected,
+  BOOST_TEST(law.evaluate(pair_kinematics(h, rate, 0.0, 1e-4), hist).fn == expected,
              boost::test_tools::tolerance(round_off));
 }
 
@@ -87,7 +88,7 @@ BOOST_AUTO_TEST_CASE(tangential_force_sticks_elastically_then_slides_at_coulomb_
   int stick_steps = 0, slide_steps = 0;
   double ft = 0.0;
   for (int n = 1; n <= 600; ++n) {
-    ft = law.evaluate(pair_kinematics(h0, 0.0, v), hist, dt).ft;
+    ft = law.evaluate(pair_kinematics(h0, 0.0, v, dt), hist).ft;
     const double elastic = kt * n * v * dt;  // fT = kT u, u = n v dt
     if (elastic <= 0.3 * fn) {
       ++stick_steps;
@@ -101,10 +102,10 @@ BOOST_AUTO_TEST_CASE(tangential_force_sticks_elastically_then_slides_at_coulomb_
   BOOST_TEST(slide_steps == 300);
   // Reversing the slip unloads the spring elastically from the cap, then slides backwards.
   for (int n = 1; n <= 10; ++n) {
-    ft = law.evaluate(pair_kinematics(h0, 0.0, -v), hist, dt).ft;
+    ft = law.evaluate(pair_kinematics(h0, 0.0, -v, dt), hist).ft;
     BOOST_TEST(ft == 0.3 * fn - kt * n * v * dt, boost::test_tools::tolerance(round_off));
   }
-  for (int n = 0; n < 700; ++n) ft = law.evaluate(pair_kinematics(h0, 0.0, -v), hist, dt).ft;
+  for (int n = 0; n < 700; ++n) ft = law.evaluate(pair_kinematics(h0, 0.0, -v, dt), hist).ft;
   BOOST_TEST(ft == -0.3 * fn, boost::test_tools::tolerance(round_off));
 }
 
@@ -134,21 +135,20 @@ BOOST_AUTO_TEST_CASE(history_is_erased_on_separation) {
   const Mat2 h = test::square(10.0);
   // Disc 1 slides past disc 0 along y while overlapping, then the pair is separated and
   // brought back: the spring restarts from zero.
+  // A Verlet list keeps the opened pair in the list: the driver itself must erase the spring.
   auto p = test::discs<true>(h, {{Vec2(4.0, 5.0), 0.5}, {Vec2(4.999, 5.0), 0.5, Vec2(0.0, 0.01)}});
-  PairSim<Law> sim(law, cell::Fixed(h), search::BruteForce{}, std::move(p), 1e-4);
+  Simulation<Law, integrate::VelocityVerlet, cell::Fixed, search::VerletList> sim(
+      law, cell::Fixed(h), search::VerletList(0.5), std::move(p), 1e-4);
   sim.run(10);
   BOOST_TEST(sim.history().size() == 1u);
-  BOOST_TEST(sim.history()[0].u != 0.0);
-  sim.particles().s[1].x() += 0.01;  // apart
-  sim.restart();
+  BOOST_TEST(sim.history()[0].u == 10 * 0.01 * 1e-4, boost::test_tools::tolerance(0.05));
+  sim.particles().s[1].x() += 0.01;  // apart (0.1 in a cell of 10), still in the list
   sim.step();
-  BOOST_TEST(sim.pairs().size() == 0u);
-  sim.particles().s[1].x() -= 0.01;  // together again
-  sim.restart();
+  BOOST_TEST(sim.pairs().size() == 1u);
   BOOST_TEST(sim.history()[0].u == 0.0);
+  sim.particles().s[1].x() -= 0.01;  // together again
   sim.step();
-  const double slip = sim.history()[0].u;  // one step of slip only
-  BOOST_TEST(std::abs(slip) < 2.0 * 0.01 * 1e-4);
+  BOOST_TEST(sim.history()[0].u == 0.01 * 1e-4, boost::test_tools::tolerance(0.05));  // one step
 }
 
 BOOST_AUTO_TEST_CASE(frictionless_law_has_no_history_and_no_torque) {
@@ -158,7 +158,7 @@ BOOST_AUTO_TEST_CASE(frictionless_law_has_no_history_and_no_torque) {
                 "a frictionless law must produce no torque");
   const contact::LinearFrictionless law{};
   contact::LinearFrictionless::History hist;
-  BOOST_TEST(law.evaluate(pair_kinematics(1e-3, 0.0, 5.0), hist, 1e-4).ft == 0.0);
+  BOOST_TEST(law.evaluate(pair_kinematics(1e-3, 0.0, 5.0, 1e-4), hist).ft == 0.0);
   BOOST_TEST(law.friction_coefficient() == 0.0);
 }
 

@@ -98,3 +98,90 @@ BOOST_AUTO_TEST_CASE(verlet_list_never_misses_a_contact_while_the_cell_shears) {
 BOOST_AUTO_TEST_CASE(verlet_list_refuses_a_zero_skin) {
   BOOST_CHECK_THROW(search::VerletList(0.0), std::invalid_argument);
 }
+
+namespace {
+// Every search's contacts at the current state of `sim` against brute force.
+template <class Sim>
+bool list_has_every_contact(const Sim& sim) {
+  auto s = sim.particles().s;
+  for (auto& x : s) x = Vec2(wrap_unit(x.x()), wrap_unit(x.y()));
+  PairList brute;
+  search::BruteForce{}.build(s, sim.particles().radius, sim.cell().h(), brute);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> want, got;
+  for (std::size_t k = 0; k < brute.size(); ++k) want.emplace_back(brute.i[k], brute.j[k]);
+  for (const auto& e : touching(sim.pairs(), sim.particles().s, sim.particles().radius, sim.cell().h()))
+    got.emplace_back(std::get<0>(e), std::get<1>(e));
+  return got == want;
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(verlet_list_follows_a_purely_affine_shear) {
+  // Discs too heavy to move: only the cell's deformation brings pairs together, which the
+  // stretch term of the rebuild rule must catch.
+  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet,
+                         cell::Controlled, search::VerletList>;
+  auto p = test::random_discs<false>(400, 0.1, 0.25, 8, 0.0, 1e12);
+  const double side = test::side_for_void_ratio(p, 0.5);
+  cell::Control shear;
+  shear.velocity_gradient(0, 1) = 5.0;
+  Sim sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear),
+          search::VerletList(0.05), std::move(p), 1e-4);
+  int bad = 0;
+  for (int n = 0; n < 2000; ++n) {
+    sim.step();
+    bad += !list_has_every_contact(sim);
+  }
+  BOOST_TEST(bad == 0);
+  BOOST_TEST(sim.cell().accumulated_strain()(0, 1) > 0.9);
+  BOOST_TEST(sim.search().builds() > 10u);
+}
+
+BOOST_AUTO_TEST_CASE(verlet_list_follows_a_fast_gas_in_a_fixed_cell) {
+  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Fixed,
+                         search::VerletList>;
+  auto p = test::random_discs<false>(300, 0.1, 0.25, 12, 20.0);
+  const double side = test::side_for_void_ratio(p, 1.0);
+  Sim sim(contact::LinearFrictionless{}, cell::Fixed(test::square(side)), search::VerletList(0.04),
+          std::move(p), 1e-4);
+  int bad = 0;
+  for (int n = 0; n < 2000; ++n) {
+    sim.step();
+    bad += !list_has_every_contact(sim);
+  }
+  BOOST_TEST(bad == 0);
+  BOOST_TEST(sim.search().builds() > 20u);
+}
+
+BOOST_AUTO_TEST_CASE(cell_list_is_exact_with_one_or_two_bins_per_direction) {
+  // Cells only 1 or 2 interaction ranges wide, sheared: each bin must be visited once.
+  for (double side : {1.2, 1.6, 2.3}) {
+    for (double gamma : {0.0, 0.4}) {
+      auto p = test::random_discs<false>(30, 0.1, 0.25, 21, 0.0);
+      const Mat2 h = test::sheared(side, gamma);
+      PairList brute, cells;
+      search::BruteForce{}.build(p.s, p.radius, h, brute);
+      search::CellList{}.build(p.s, p.radius, h, cells);
+      BOOST_TEST_INFO("side " << side << " gamma " << gamma);
+      BOOST_TEST(brute.size() > 0u);
+      BOOST_TEST((touching(cells, p.s, p.radius, h) == touching(brute, p.s, p.radius, h)));
+      BOOST_TEST(cells.size() == brute.size());
+    }
+  }
+}
+
+BOOST_AUTO_TEST_CASE(verlet_build_holds_every_pair_within_reach_plus_skin) {
+  auto p = test::random_discs<false>(500, 0.1, 0.3, 17);
+  const Mat2 h = test::sheared(test::side_for_void_ratio(p, 0.6), 0.3);
+  const double skin = 0.08;
+  PairList verlet;
+  search::VerletList vl(skin);
+  vl.build(p.s, p.radius, h, verlet);
+  std::size_t expected = 0;
+  for (std::uint32_t i = 0; i < p.size(); ++i)
+    for (std::uint32_t j = i + 1; j < p.size(); ++j) {
+      const Vec2 ds = p.s[j] - p.s[i];
+      const double reach = p.radius[i] + p.radius[j] + skin;
+      expected += (h * (ds + image_shift(ds))).squaredNorm() < reach * reach;
+    }
+  BOOST_TEST(verlet.size() == expected);
+}

@@ -11,40 +11,47 @@
 
 namespace gdem {
 
+// clang-format off
+
 /// A contact law: the force between two touching discs. `L law; L::History hist;`
 ///
-/// | expression                         | meaning |
-/// |------------------------------------|----------------------------------------------------------|
-/// | `L::History`                       | per-contact state, default = fresh contact; empty if none
-/// | | `L::produces_torque`               | true if ft can be non-zero: the scene then rotates | |
-/// `law.evaluate(kin, hist, dt)`      | `ContactForce` for one step; updates `hist` by one step  |
-/// | `law.friction_coefficient()`       | mu (0 if frictionless): sets the rattler rule | |
-/// `law.normal_stiffness()`           | kN (force / length): sets the stability limit of dt      |
+/// | expression                  | meaning                                                  |
+/// |-----------------------------|----------------------------------------------------------|
+/// | `L::History`                | per-contact state, default = fresh contact; empty if none |
+/// | `L::produces_torque`        | true if ft can be non-zero: the scene then rotates       |
+/// | `law.evaluate(kin, hist)`   | `ContactForce` for one step; advances `hist` by one step |
+/// | `law.friction_coefficient()`| mu (0 if frictionless): sets the rattler rule            |
+/// | `law.normal_stiffness()`    | kN (force / length): sets the stability limit of dt      |
 ///
-/// The driver calls `evaluate` only while the discs overlap, once per step, and resets
-/// `hist` to `History{}` as soon as they separate. dt = 0 evaluates without advancing history.
+/// The driver calls `evaluate` only while the discs overlap, once per step, with the step's
+/// slip `kin.slip`, and resets `hist` to `History{}` as soon as they separate. To
+/// re-evaluate forces without advancing time it passes a copy of the history and a zero
+/// slip, so no law needs to know about it.
 template <class L>
-concept ContactLaw = std::default_initializable<typename L::History> &&
-    std::copyable<typename L::History> &&
-    requires(const L& law, const ContactKinematics& kin, typename L::History& hist, double dt) {
-  { L::produces_torque } -> std::convertible_to<bool>;
-  { law.evaluate(kin, hist, dt) } -> std::same_as<ContactForce>;
-  { law.friction_coefficient() } -> std::convertible_to<double>;
-  { law.normal_stiffness() } -> std::convertible_to<double>;
-};
+concept ContactLaw =
+    std::default_initializable<typename L::History> && std::copyable<typename L::History> &&
+    requires(const L& law, const ContactKinematics& kin, typename L::History& hist) {
+      { L::produces_torque } -> std::convertible_to<bool>;
+      { law.evaluate(kin, hist) } -> std::same_as<ContactForce>;
+      { law.friction_coefficient() } -> std::convertible_to<double>;
+      { law.normal_stiffness() } -> std::convertible_to<double>;
+    };
 
 /// A time stepper (integrator) for the discs' fluctuating motion, m dv~/dt = F.
 ///
-/// | expression                        | meaning                                                  |
-/// |-----------------------------------|----------------------------------------------------------|
-/// | `S::order`                        | global order on smooth problems (tested; see the test    |
-/// |                                   | for velocity-dependent forces)                           |
-/// | `S::template Data<rot>`           | the stepper's own per-disc arrays (higher derivatives)   |
-/// | `S::initialise(p, d, dt)`         | after the first force evaluation, before the first step  |
-/// | `S::predict(p, d, dt, h_inv)`     | moves discs to t + dt (s += h^-1 dr) before forces | |
-/// `S::correct(p, d, dt, h_inv)`     | uses the new forces p.f (and torques) to finish the step |
+/// | expression                    | meaning                                                |
+/// |-------------------------------|--------------------------------------------------------|
+/// | `S::order`                    | global order on smooth problems (tested; see the       |
+/// |                               | convergence test for velocity-dependent forces)        |
+/// | `S::template Data<rot>`       | the stepper's own per-disc arrays (higher derivatives)  |
+/// | `S::initialise(p, d, dt)`     | after the first force evaluation, before the first step |
+/// | `S::predict(p, d, dt, h_inv)` | moves the discs to t + dt (s += h^-1 dr); in a rotating |
+/// |                               | scene also stores dr and dtheta, from which the driver |
+/// |                               | integrates the tangential slip                         |
+/// | `S::correct(p, d, dt, h_inv)` | uses the new forces p.f (and torques) to end the step  |
 ///
-/// Rotations are integrated only when `p` is `Particles<true>`.
+/// Rotations are integrated only when `p` is `Particles<true>`. Optional: `S::wants_jerk`
+/// and `S::set_jerk(d, jerk, angular_jerk)` to be started with the jerk (Gear).
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {
@@ -58,15 +65,16 @@ concept Stepper = StepperFor<S, false> && StepperFor<S, true>;
 
 /// A periodic cell: the 2x2 matrix h whose columns are the cell vectors.
 ///
-/// | expression                 | meaning |
-/// |----------------------------|------------------------------------------------------------------|
-/// | `C::deforming`             | false for a fixed cell: no affine field, no cell dynamics at all
-/// | | `c.h()`, `c.h_inv()`       | the cell matrix and its inverse | | `c.area()` | det h | |
-/// `c.velocity_gradient()`    | L = hdot h^-1 (zero for a fixed cell)                            |
-/// | `c.predict(dt)`            | advances h to t + dt; returns k != 0 if it re-based the lattice |
-/// |                            | (a2 -= k a1, Lees-Edwards remap): the driver then maps s_x += k
-/// s_y| | `c.correct(sigma, dt)`     | stress-controlled components respond to the internal stress
-/// |
+/// | expression              | meaning                                                      |
+/// |-------------------------|--------------------------------------------------------------|
+/// | `C::deforming`          | false for a fixed cell: no affine field, no cell dynamics    |
+/// | `c.h()`, `c.h_inv()`    | the cell matrix and its inverse                              |
+/// | `c.area()`              | det h                                                        |
+/// | `c.velocity_gradient()` | L = hdot h^-1 (zero for a fixed cell)                        |
+/// | `c.predict(dt)`         | advances h to t + dt; returns k != 0 if it re-based the      |
+/// |                         | lattice (a2 -= k a1, Lees-Edwards remap): the driver then    |
+/// |                         | maps s_x += k s_y                                            |
+/// | `c.correct(sigma, dt)`  | stress-controlled components respond to the internal stress |
 template <class C>
 concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt) {
   { C::deforming } -> std::convertible_to<bool>;
@@ -80,13 +88,13 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
 
 /// A neighbour search: produces the sorted half list of pairs that may touch.
 ///
-/// | expression                            | meaning                                           |
-/// |---------------------------------------|---------------------------------------------------|
-/// | `s.needs_rebuild(pos, h)`             | true if the current list may miss a contact       |
-/// | `s.build(pos, radius, h, list)`       | fills `list` with every pair closer than          |
-/// |                                       | R_i + R_j + skin (positions already wrapped)       |
-/// | `s.invalidate()`                      | forces a rebuild (after a remap or a stage change)|
-/// | `s.skin()`                            | the extra range kept in the list (0: exact)       |
+/// | expression                      | meaning                                              |
+/// |---------------------------------|------------------------------------------------------|
+/// | `s.needs_rebuild(pos, h)`       | true if the current list may miss a contact          |
+/// | `s.build(pos, radius, h, list)` | fills `list` with every pair closer than             |
+/// |                                 | R_i + R_j + skin (positions already wrapped)         |
+/// | `s.invalidate()`                | forces a rebuild (after a remap or a stage change)   |
+/// | `s.skin()`                      | the extra range kept in the list (0: exact)          |
 template <class S>
 concept NeighbourSearch = requires(S& s, const S& cs, const std::vector<Vec2>& pos,
                                    const std::vector<double>& radius, const Mat2& h,
@@ -96,5 +104,7 @@ concept NeighbourSearch = requires(S& s, const S& cs, const std::vector<Vec2>& p
   s.invalidate();
   { cs.skin() } -> std::convertible_to<double>;
 };
+
+// clang-format on
 
 }  // namespace gdem

@@ -34,9 +34,11 @@ struct NoStorage {};
 ///  5. `Stepper::correct` finishes the step with the new forces;
 ///  6. the cell's stress-controlled components respond to the stress (contact + kinetic).
 ///
-/// The fluctuating velocity obeys m dv~/dt = F: the terms -2 hdot sdot - hddot s of the
-/// reduced-coordinate equation (tiny in quasi-static loading) are dropped, so the discs
-/// follow the affine field of the cell exactly and feel only contact forces beyond it.
+/// The fluctuating velocity obeys m dv~/dt = F with s' = h^-1 v~, that is
+/// s'' = h^-1 (F/m - hdot s'): of the lab-frame equation s'' = h^-1 (F/m - 2 hdot s' -
+/// hddot s) it drops -hdot s' - hddot s (the SLLOD term -L v~ and the cell's acceleration),
+/// both tiny in quasi-static loading. The discs follow the affine field of the cell exactly
+/// and feel only contact forces beyond it.
 ///
 /// What the scene does not need does not exist: with a law that produces no torque the
 /// discs have no angular state and no rotation is integrated; with an empty History the
@@ -72,9 +74,18 @@ class Simulation {
   void restart() {
     search_.invalidate();
     refresh_neighbours();
-    compute_forces(0.0);
+    compute_forces(0.0, cell_.h());
     Step::initialise(p_, step_data_, dt_);
     if constexpr (requires { Step::wants_jerk; }) start_jerk();
+  }
+
+  /// Sets the history of every listed pair to history_of(i, j) (a state carried over from
+  /// another configuration or a file), then restarts.
+  template <class F>
+  void assign_history(F&& history_of) {
+    static_assert(stores_history, "this contact law keeps no history to assign");
+    for (std::size_t k = 0; k < pairs_.size(); ++k) history_[k] = history_of(pairs_.i[k], pairs_.j[k]);
+    restart();
   }
 
   void step() {
@@ -86,7 +97,7 @@ class Simulation {
       }
     }
     refresh_neighbours();
-    compute_forces(dt_);
+    compute_forces(dt_, cell_.h());
     Step::correct(p_, step_data_, dt_, cell_.h_inv());
     if constexpr (Cell::deforming) cell_.correct(stress(), dt_);
     time_ += dt_;
@@ -148,55 +159,70 @@ class Simulation {
       std::swap(history_, new_history_);
     }
     std::swap(pairs_, new_pairs_);
-    pair_force_.resize(pairs_.size());
+    pair_force_.assign(pairs_.size(), Vec2::Zero());
   }
 
+  // The jerk (and angular jerk) at the current state: a central difference of the forces at
+  // r +- (v dt + a dt^2/2), w +- alpha dt, h +- L h dt, with the springs advanced by the
+  // matching slip on a copy of the history.
   void start_jerk() {
     const std::size_t n = p_.size();
     const auto s0 = p_.s, v0 = p_.v, f0 = p_.f;
+    const HistoryStore saved = history_;
     std::vector<Vec2> jerk(n, Vec2::Zero());
     [[maybe_unused]] std::vector<double> w0, t0, ang_jerk;
     if constexpr (rotating) {
       w0 = p_.angular.omega;
       t0 = p_.angular.torque;
-      ang_jerk.resize(n);
+      ang_jerk.assign(n, 0.0);
     }
     const Mat2 hi = cell_.h_inv();
+    const Mat2 h_rate = cell_.velocity_gradient() * cell_.h();
     for (double e : {dt_, -dt_}) {
       for (std::size_t i = 0; i < n; ++i) {
         const Vec2 a = p_.inv_mass[i] * f0[i];
-        p_.s[i] = s0[i] + hi * (e * v0[i] + 0.5 * e * e * a);
+        const Vec2 dr = e * v0[i] + 0.5 * e * e * a;
+        p_.s[i] = s0[i] + hi * dr;
         p_.v[i] = v0[i] + e * a;
-        if constexpr (rotating) p_.angular.omega[i] = w0[i] + e * p_.angular.inv_inertia[i] * t0[i];
+        if constexpr (rotating) {
+          const double alpha = p_.angular.inv_inertia[i] * t0[i];
+          p_.angular.omega[i] = w0[i] + e * alpha;
+          p_.angular.dr[i] = dr;
+          p_.angular.dtheta[i] = e * w0[i] + 0.5 * e * e * alpha;
+        }
       }
-      compute_forces(0.0);
-      const double sign = e > 0.0 ? 1.0 : -1.0;
+      compute_forces(e, cell_.h() + e * h_rate);
+      history_ = saved;
       for (std::size_t i = 0; i < n; ++i) {
-        jerk[i] += sign * p_.inv_mass[i] * p_.f[i] / (2.0 * dt_);
+        jerk[i] += p_.inv_mass[i] * p_.f[i] / (2.0 * e);
         if constexpr (rotating)
-          ang_jerk[i] += sign * p_.angular.inv_inertia[i] * p_.angular.torque[i] / (2.0 * dt_);
+          ang_jerk[i] += p_.angular.inv_inertia[i] * p_.angular.torque[i] / (2.0 * e);
       }
     }
     p_.s = s0;
     p_.v = v0;
     if constexpr (rotating) p_.angular.omega = w0;
-    compute_forces(0.0);
+    compute_forces(0.0, cell_.h());
     Step::set_jerk(step_data_, jerk, ang_jerk);
   }
 
-  void compute_forces(double dt_history) {
+  // Contact forces at the current positions in cell h. `step` is the time the springs
+  // advance by (the step dt, or 0 to re-evaluate the current state: then no history is
+  // written, not even erased); the affine part of the slip is step L r.
+  void compute_forces(double step, const Mat2& h) {
     for (auto& f : p_.f) f.setZero();
     if constexpr (rotating) std::fill(p_.angular.torque.begin(), p_.angular.torque.end(), 0.0);
     Mat2 virial = Mat2::Zero();
-    const Mat2 h = cell_.h();
     [[maybe_unused]] const Mat2 l = cell_.velocity_gradient();
+    const bool advance = step != 0.0;
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
       const auto i = pairs_.i[k], j = pairs_.j[k];
       const Vec2 r = h * (p_.s[j] - p_.s[i] + pairs_.shift[k]);
       const double d2 = r.squaredNorm();
       const double reach = p_.radius[i] + p_.radius[j];
       if (d2 >= reach * reach) {
-        if constexpr (stores_history) history_[k] = History{};
+        if constexpr (stores_history)
+          if (advance) history_[k] = History{};
         pair_force_[k].setZero();
         continue;
       }
@@ -209,17 +235,23 @@ class Simulation {
       [[maybe_unused]] Vec2 t;
       if constexpr (rotating) {
         t = perp(n);
-        const auto& w = p_.angular.omega;
-        kin.slip_rate = v_rel.dot(t) - (p_.radius[i] * w[i] + p_.radius[j] * w[j]);
+        const auto& a = p_.angular;
+        kin.slip_rate = v_rel.dot(t) - (p_.radius[i] * a.omega[i] + p_.radius[j] * a.omega[j]);
+        if (advance) {
+          Vec2 du = a.dr[j] - a.dr[i];
+          if constexpr (Cell::deforming) du += step * (l * r);
+          kin.slip = du.dot(t) - (p_.radius[i] * a.dtheta[i] + p_.radius[j] * a.dtheta[j]);
+        }
       }
-      History scratch{};
-      History& hist = [&]() -> History& {
-        if constexpr (stores_history)
-          return history_[k];
-        else
-          return scratch;
-      }();
-      const ContactForce c = law_.evaluate(kin, hist, dt_history);
+      ContactForce c;
+      if constexpr (stores_history) {
+        History hist = history_[k];
+        c = law_.evaluate(kin, hist);
+        if (advance) history_[k] = hist;
+      } else {
+        History none{};
+        c = law_.evaluate(kin, none);
+      }
       Vec2 fi = -c.fn * n;
       if constexpr (rotating) {
         fi += c.ft * t;

@@ -42,7 +42,7 @@ Sim compressed_gas(std::size_t side, double mu, std::uint64_t seed) {
 
 BOOST_AUTO_TEST_CASE(frictional_compression_reaches_and_holds_the_target_stress) {
   auto sim = compressed_gas<catalogue::FrictionalControlled>(16, 0.5, 4);  // N = 256
-  const auto st = prep::run_to_equilibrium(sim, prep::EquilibriumRule{}, [](const auto&) {});
+  const auto st = prep::run_to_equilibrium(sim, prep::EquilibriumRule{}, 0.2, [](const auto&) {});
   BOOST_TEST_MESSAGE("mu = 0.5, N = 256: equilibrium after " << st.steps
                                                              << " steps, e = " << st.void_ratio);
   BOOST_REQUIRE(st.converged);
@@ -60,7 +60,7 @@ BOOST_AUTO_TEST_CASE(frictional_compression_reaches_and_holds_the_target_stress)
 
 BOOST_AUTO_TEST_CASE(frictionless_compression_ends_isostatic) {
   auto sim = compressed_gas<catalogue::FrictionlessControlled>(20, 0.0, 9);  // N = 400
-  const auto st = prep::run_to_equilibrium(sim, prep::EquilibriumRule{}, [](const auto&) {});
+  const auto st = prep::run_to_equilibrium(sim, prep::EquilibriumRule{}, 0.2, [](const auto&) {});
   BOOST_REQUIRE(st.converged);
   const auto c = measure::coordination(sim);
   const double e = measure::void_ratio(sim.particles().radius, sim.cell().area());

@@ -100,6 +100,18 @@ class Controlled {
     impose_strain_rates();
     update();
   }
+  /// Sets the damping rate nu of the cell equation (1/time).
+  void set_damping(double nu) {
+    if (!(nu >= 0.0)) throw std::invalid_argument("cell: damping must be >= 0");
+    control_.damping = nu;
+  }
+  /// Sets the rates of the stress-controlled components (carrying a cell's motion over from
+  /// another stage); the strain-controlled ones follow their imposed gradient.
+  void set_h_dot(const Mat2& h_dot) {
+    h_dot_ = h_dot;
+    impose_strain_rates();
+    update();
+  }
   /// Integral of L dt since construction: (0,1) is the shear strain gamma of a simple shear.
   const Mat2& accumulated_strain() const { return strain_; }
 

@@ -11,7 +11,7 @@ namespace gdem::contact {
 ///
 /// Normal slot: `Params`, `double force(kin) const`, `double stiffness() const`.
 /// Tangential slot: `Params`, `History`, `produces_torque`, a constructor `(Params, kn)`,
-/// `double force(kin, fn, History&, dt) const`, `double mu() const`.
+/// `double force(kin, fn, History&) const`, `double mu() const`.
 /// A null tangential slot (NoTangential) has an empty History and no torque, so the scene
 /// built on it carries neither tangential history nor angular state.
 template <class Normal, class Tangential>
@@ -29,9 +29,9 @@ class Composite {
   explicit Composite(const Params& p)
       : normal_(p.normal), tangential_(p.tangential, normal_.stiffness()) {}
 
-  ContactForce evaluate(const ContactKinematics& k, History& h, double dt) const {
+  ContactForce evaluate(const ContactKinematics& k, History& h) const {
     const double fn = normal_.force(k);
-    return {fn, tangential_.force(k, fn, h, dt)};
+    return {fn, tangential_.force(k, fn, h)};
   }
   double friction_coefficient() const { return tangential_.mu(); }
   double normal_stiffness() const { return normal_.stiffness(); }

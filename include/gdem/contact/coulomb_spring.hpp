@@ -10,9 +10,11 @@ namespace gdem::contact {
 
 /// Incremental tangential spring with a Coulomb cap (2D: one scalar along t).
 ///
-///   u  += v_t dt                 (v_t the slip rate at the contact point, rotations included)
+///   u  += du                     (du the slip over the step at the contact point, rotations
+///                                 included; v_t its rate)
 ///   fT  = kT u + gT v_t,  gT = 2 zeta_t sqrt(kT m_ij)     (zeta_t = 0 in the study)
-///   if |fT| > mu fN:  fT = sign(fT) mu fN,  u = fT / kT   (sliding: the spring stays at the cap)
+///   if |fT| > mu fN:  fT = sign(fT) mu fN,  u = (fT - gT v_t) / kT   (sliding: the spring
+///                                 holds what the cap leaves after the dashpot)
 ///
 /// The spring u is the contact's history: it is born at 0 when the discs touch, lives with
 /// the pair in the neighbour list and is erased when they separate. fT acts on disc i along
@@ -38,14 +40,15 @@ class CoulombSpring {
     if (!(p.zeta_t >= 0.0)) throw std::invalid_argument("contact: zeta_t must be >= 0");
   }
 
-  double force(const ContactKinematics& k, double fn, History& h, double dt) const {
-    h.u += k.slip_rate * dt;
-    double ft = kt_ * h.u;
-    if (p_.zeta_t > 0.0) ft += 2.0 * p_.zeta_t * std::sqrt(kt_ * k.reduced_mass) * k.slip_rate;
+  double force(const ContactKinematics& k, double fn, History& h) const {
+    h.u += k.slip;
+    const double damper =
+        p_.zeta_t > 0.0 ? 2.0 * p_.zeta_t * std::sqrt(kt_ * k.reduced_mass) * k.slip_rate : 0.0;
+    double ft = kt_ * h.u + damper;
     const double cap = p_.mu * fn;
     if (std::abs(ft) > cap) {
       ft = std::copysign(cap, ft);
-      h.u = ft / kt_;
+      h.u = (ft - damper) / kt_;
     }
     return ft;
   }

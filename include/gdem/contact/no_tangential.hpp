@@ -12,7 +12,7 @@ struct NoTangential {
   struct History {};
   NoTangential() = default;
   NoTangential(const Params&, double) {}
-  double force(const ContactKinematics&, double, History&, double) const { return 0.0; }
+  double force(const ContactKinematics&, double, History&) const { return 0.0; }
   double mu() const { return 0.0; }
   Params params() const { return {}; }
 };

@@ -11,6 +11,12 @@ struct ContactKinematics {
   double overlap_rate;  ///< dh/dt = -v_rel . n (length / time), positive while approaching
   double slip_rate;     ///< v_rel . t (length / time); left 0 for laws without tangential force
   double reduced_mass;  ///< m_ij = m_i m_j / (m_i + m_j)
+  /// Tangential relative displacement at the contact point over this step (length):
+  /// t . (dr_j - dr_i + dt L r_ij) - (R_i dtheta_i + R_j dtheta_j), with dr, dtheta the
+  /// step's displacements as the stepper predicted them (for Gear its Taylor series, so
+  /// the spring is integrated to the scheme's order). 0 when the forces are re-evaluated
+  /// without advancing time, and for laws without tangential force.
+  double slip = 0.0;
 };
 
 /// Contact force on disc i: F_i = -fn n + ft t; disc j receives -F_i.

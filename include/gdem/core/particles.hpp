@@ -21,10 +21,16 @@ struct AngularState<true> {
   std::vector<double> omega;        ///< angular velocity (rad / time), counter-clockwise positive
   std::vector<double> torque;       ///< torque from contacts (force x length)
   std::vector<double> inv_inertia;  ///< 1 / (m R^2 / 2)
+  /// This step's displacement and rotation as the stepper predicted them: the tangential
+  /// springs integrate the slip from them (ContactKinematics::slip).
+  std::vector<Vec2> dr;
+  std::vector<double> dtheta;
   void resize(std::size_t n) {
     omega.resize(n, 0.0);
     torque.resize(n, 0.0);
     inv_inertia.resize(n, 0.0);
+    dr.resize(n, Vec2::Zero());
+    dtheta.resize(n, 0.0);
   }
 };
 
@@ -64,8 +70,25 @@ struct Particles {
       angular.omega.push_back(0.0);
       angular.torque.push_back(0.0);
       angular.inv_inertia.push_back(2.0 / (m * r * r));
+      angular.dr.push_back(Vec2::Zero());
+      angular.dtheta.push_back(0.0);
     }
   }
 };
+
+/// The drift r += v dt shared by the kick-drift steppers, which also records the step's
+/// displacement and rotation of a rotating scene (the slip of its tangential springs).
+template <bool R>
+void drift(Particles<R>& p, double dt, const Mat2& h_inv) {
+  const Mat2 m = h_inv * dt;
+  for (std::size_t i = 0; i < p.size(); ++i) p.s[i] += m * p.v[i];
+  if constexpr (R) {
+    auto& a = p.angular;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      a.dr[i] = dt * p.v[i];
+      a.dtheta[i] = dt * a.omega[i];
+    }
+  }
+}
 
 }  // namespace gdem

@@ -68,12 +68,15 @@ struct Gear3 {
       p.s[i] += h_inv * dr;
       p.v[i] += dt * d.a[i] + h2 * d.b[i];
       d.a[i] += dt * d.b[i];
+      if constexpr (R) p.angular.dr[i] = dr;
     }
     if constexpr (R) {
-      auto& w = p.angular.omega;
+      auto& an = p.angular;
       auto& g = d.angular;
       for (std::size_t i = 0; i < p.size(); ++i) {
-        w[i] += dt * g.alpha[i] + h2 * g.beta[i];
+        // The rotation over the step, from the same Taylor series as the displacement.
+        an.dtheta[i] = dt * an.omega[i] + h2 * g.alpha[i] + h3 * g.beta[i];
+        an.omega[i] += dt * g.alpha[i] + h2 * g.beta[i];
         g.alpha[i] += dt * g.beta[i];
       }
     }

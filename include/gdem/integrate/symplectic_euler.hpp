@@ -28,8 +28,7 @@ struct SymplecticEuler {
 
   template <bool R>
   static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv) {
-    const Mat2 m = h_inv * dt;
-    for (std::size_t i = 0; i < p.size(); ++i) p.s[i] += m * p.v[i];
+    drift(p, dt, h_inv);
   }
 
   template <bool R>

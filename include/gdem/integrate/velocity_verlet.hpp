@@ -26,8 +26,7 @@ struct VelocityVerlet {
   template <bool R>
   static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv) {
     kick(p, 0.5 * dt);
-    const Mat2 m = h_inv * dt;
-    for (std::size_t i = 0; i < p.size(); ++i) p.s[i] += m * p.v[i];
+    drift(p, dt, h_inv);
   }
 
   template <bool R>

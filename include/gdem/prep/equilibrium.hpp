@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "gdem/measure/energy.hpp"
+#include "gdem/prep/cell_damping.hpp"
 #include "gdem/measure/unbalanced_force.hpp"
 #include "gdem/measure/void_ratio.hpp"
 
@@ -64,14 +65,17 @@ EquilibriumStatus equilibrium_status(const Sim& sim) {
 }
 
 /// Steps `sim` (whose cell holds the stress targets) until `rule` holds or max_steps pass.
-/// `observe(status)` is called at every check (progress display).
+/// At every check the cell's damping is reset to `cell_damping_ratio` of critical for the
+/// current contact network (`damp_cell`), and `observe(status)` is called (progress).
 template <class Sim, class Observer>
-EquilibriumStatus run_to_equilibrium(Sim& sim, const EquilibriumRule& rule, Observer&& observe) {
+EquilibriumStatus run_to_equilibrium(Sim& sim, const EquilibriumRule& rule, double cell_damping_ratio,
+                                     Observer&& observe) {
   if (rule.check_every == 0 || rule.hold == 0)
     throw std::invalid_argument("equilibrium rule: check_every and hold must be positive");
   std::size_t steps = 0, passed = 0;
   EquilibriumStatus st;
   while (steps < rule.max_steps) {
+    damp_cell(sim, cell_damping_ratio);
     sim.run(rule.check_every);
     steps += rule.check_every;
     st = equilibrium_status(sim);

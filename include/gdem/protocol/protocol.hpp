@@ -1,0 +1,285 @@
+// A protocol: the particles, the model, the numerics and the ordered stages of one run,
+// read strictly from JSON (docs/protocol.md is the schema).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "gdem/io/json_reader.hpp"
+#include "gdem/prep/equilibrium.hpp"
+
+namespace gdem::protocol {
+
+struct ParticlesSpec {
+  std::optional<std::filesystem::path> from;  ///< start from a saved state instead of a lattice
+  std::string after;  ///< or from the final state of the sibling run `after` (OUT/../after)
+  std::size_t count = 0;                      ///< N, a perfect square (square lattice)
+  double d_min = 0.25, d_max = 0.5;           ///< diameters uniform in [d_min, d_max]
+  double density = 1.0;
+  std::uint64_t seed = 1;
+};
+
+struct Model {
+  double kappa = 1e4;  ///< kN / sigma0
+  double sigma0 = 1.0;
+  double kt_over_kn = 1.0;
+  double zeta = 0.7;    ///< normal damping ratio
+  double zeta_t = 0.0;  ///< tangential damping ratio
+  double mu = 0.0;      ///< default friction coefficient of the stages
+  double kn() const { return kappa * sigma0; }
+};
+
+enum class Integrator { gear3, velocity_verlet, symplectic_euler };
+enum class SearchKind { verlet, cell };
+
+/// Cell settings of the stress-controlled stages.
+struct CellSettings {
+  double mass = 0.0;             ///< cell mass M in mean disc masses (0: the total disc mass)
+  double damping_ratio = 0.2;    ///< cell damping, a fraction of the critical damping of the
+                                 ///< cell mode estimated from the affine stiffness (prep::damp_cell)
+  double max_strain_rate = 0.0;  ///< cap on |hdot| / |h| (0: none)
+};
+
+struct LatticeStage {
+  double e0 = 1.0;
+};
+struct ShakeStage {
+  double diameters = 100.0;     ///< stop when every disc has travelled K of its diameters
+  double energy = 0.1;          ///< target kinetic energy per disc / (sigma0 d^2)
+  double redraw_below = 0.5;    ///< redraw velocities when E_k falls below this x target
+  double zeta = 0.1;            ///< contact damping while shaking (weakly dissipative)
+  double mu = 0.0;              ///< friction while shaking (frictionless in the study)
+  std::uint64_t seed = 1;
+  std::size_t max_steps = 100'000'000;
+};
+struct CompressStage {
+  double sigma0 = 1.0;
+  double mu = 0.0;
+  double zeta = 0.7;
+  CellSettings cell;
+  prep::EquilibriumRule rule;
+};
+struct DilateStage {
+  std::optional<double> alpha;  ///< absent: the smallest alpha that opens every contact
+  double margin = 1e-9;         ///< relative margin added to the automatic alpha
+};
+struct ShearStage {
+  double inertial_number = 5e-4;
+  double gamma_max = 0.4;
+  double sigma_n = 1.0;
+  double mu = 0.0;
+  double zeta = 0.7;
+  CellSettings cell;
+  double record_every = 1e-3;  ///< strain between two rows of the time series
+};
+struct SaveStage {
+  std::string file = "state.json";
+};
+
+struct Stage {
+  std::string name;  ///< as given, or the stage type
+  std::string type;
+  std::variant<LatticeStage, ShakeStage, CompressStage, DilateStage, ShearStage, SaveStage> spec;
+};
+
+struct Protocol {
+  ParticlesSpec particles;
+  Model model;
+  Integrator integrator = Integrator::gear3;
+  SearchKind search = SearchKind::verlet;
+  double skin = 0.025;      ///< Verlet-list skin (length)
+  double dt_factor = 0.02;  ///< dt = dt_factor sqrt(m_min / kN)
+  std::size_t record_every_steps = 2000;  ///< time-series row interval outside shear
+  std::vector<Stage> stages;
+};
+
+namespace detail {
+
+inline CellSettings cell_settings(io::JsonObject& s) {
+  CellSettings c;
+  if (!s.has("cell")) return c;
+  auto o = s.object("cell");
+  c.mass = o.number("mass", c.mass, 0.0, HUGE_VAL);
+  c.damping_ratio = o.number("damping_ratio", c.damping_ratio, 0.0, 100.0);
+  c.max_strain_rate = o.number("max_strain_rate", c.max_strain_rate, 0.0, HUGE_VAL);
+  o.finish();
+  return c;
+}
+
+inline prep::EquilibriumRule rule(io::JsonObject& s) {
+  prep::EquilibriumRule r;
+  if (!s.has("equilibrium")) return r;
+  auto o = s.object("equilibrium");
+  r.stress_tolerance = o.number("stress_tolerance", r.stress_tolerance, 0.0, 1.0, true);
+  r.unbalanced_force = o.number("unbalanced_force", r.unbalanced_force, 0.0, 1.0, true);
+  r.kinetic_energy = o.number("kinetic_energy", r.kinetic_energy, 0.0, 1.0, true);
+  r.check_every = std::size_t(o.integer("check_every", (long long)r.check_every, 1, 1'000'000));
+  r.hold = std::size_t(o.integer("hold", (long long)r.hold, 1, 1'000'000));
+  r.max_steps = std::size_t(o.integer("max_steps", (long long)r.max_steps, 1, 1'000'000'000'000LL));
+  o.finish();
+  return r;
+}
+
+inline Stage stage(const nlohmann::json& j, const std::string& path, const Protocol& p,
+                   std::size_t index) {
+  io::JsonObject s(j, path);
+  Stage st;
+  st.type = s.string_required("type", {"lattice", "shake", "compress", "dilate", "shear", "save"});
+  st.name = s.string("name", st.type);
+  const double mu_default = p.model.mu;
+  if (st.type == "lattice") {
+    LatticeStage l;
+    l.e0 = s.number("e0", l.e0, 0.0, 100.0, true);
+    st.spec = l;
+  } else if (st.type == "shake") {
+    ShakeStage k;
+    k.diameters = s.number("diameters", k.diameters, 0.0, 1e6, true);
+    k.energy = s.number("energy", k.energy, 0.0, 1e3, true);
+    k.redraw_below = s.number("redraw_below", k.redraw_below, 0.0, 1.0);
+    k.zeta = s.number("zeta", k.zeta, 0.0, 0.999999);
+    k.mu = s.number("mu", k.mu, 0.0, 1e3);
+    k.seed = std::uint64_t(s.integer("seed", (long long)(p.particles.seed + 1000 * index), 0,
+                                     std::numeric_limits<long long>::max()));
+    k.max_steps = std::size_t(s.integer("max_steps", (long long)k.max_steps, 1, 1'000'000'000'000LL));
+    st.spec = k;
+  } else if (st.type == "compress") {
+    CompressStage c;
+    c.sigma0 = s.number("sigma0", p.model.sigma0, 0.0, HUGE_VAL, true);
+    c.mu = s.number("mu", mu_default, 0.0, 1e3);
+    c.zeta = s.number("zeta", p.model.zeta, 0.0, 0.999999);
+    c.cell = cell_settings(s);
+    c.rule = rule(s);
+    st.spec = c;
+  } else if (st.type == "dilate") {
+    DilateStage d;
+    if (s.has("alpha")) {
+      if (s.get("alpha").is_string()) {
+        if (s.string_required("alpha", {"auto"}) != "auto") {}
+      } else {
+        d.alpha = s.number_required("alpha", 0.0, 10.0);
+      }
+    }
+    d.margin = s.number("margin", d.margin, 0.0, 0.1);
+    st.spec = d;
+  } else if (st.type == "shear") {
+    ShearStage h;
+    h.inertial_number = s.number("inertial_number", h.inertial_number, 0.0, 1.0, true);
+    h.gamma_max = s.number("gamma_max", h.gamma_max, 0.0, 100.0, true);
+    h.sigma_n = s.number("sigma_n", p.model.sigma0, 0.0, HUGE_VAL, true);
+    h.mu = s.number("mu", mu_default, 0.0, 1e3);
+    h.zeta = s.number("zeta", p.model.zeta, 0.0, 0.999999);
+    h.cell = cell_settings(s);
+    h.record_every = s.number("record_every", h.record_every, 0.0, 100.0, true);
+    st.spec = h;
+  } else {
+    SaveStage v;
+    v.file = s.string("file", v.file);
+    if (v.file.empty() || v.file.find('/') != std::string::npos || v.file == "summary.json")
+      io::JsonObject::fail(s.path_of("file"), "must be a plain file name other than summary.json, got \"" + v.file + "\"");
+    st.spec = v;
+  }
+  s.finish();
+  return st;
+}
+
+}  // namespace detail
+
+/// Reads a protocol document; relative paths in it are taken from `base_dir`, and a run
+/// named in `particles.after` is looked for beside `out_dir` (its final state.json).
+inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::path& base_dir,
+                               const std::filesystem::path& out_dir = {}) {
+  io::JsonObject root(j, "$");
+  Protocol p;
+
+  auto parts = root.object("particles");
+  if (parts.has("from") && parts.has("after"))
+    io::JsonObject::fail(parts.path_of("after"), "give either \"from\" or \"after\", not both");
+  if (parts.has("from")) {
+    p.particles.from = base_dir / parts.string_required("from");
+  } else if (parts.has("after")) {
+    p.particles.after = parts.string_required("after");
+    if (p.particles.after.empty() || p.particles.after.find('/') != std::string::npos)
+      io::JsonObject::fail(parts.path_of("after"), "must name a sibling run (no '/'), got \"" + p.particles.after + "\"");
+    p.particles.from = out_dir.parent_path() / p.particles.after / "state.json";
+  } else {
+    const auto n = parts.integer("count", 0, 1, 100'000'000);
+    if (!parts.has("count")) io::JsonObject::fail(parts.path_of("count"), "is required (or give \"from\")");
+    const auto side = (long long)std::llround(std::sqrt(double(n)));
+    if (side * side != n)
+      io::JsonObject::fail(parts.path_of("count"), "must be a perfect square (square lattice), got " + std::to_string(n));
+    p.particles.count = std::size_t(n);
+    p.particles.d_min = parts.number("diameter_min", p.particles.d_min, 0.0, HUGE_VAL, true);
+    p.particles.d_max = parts.number("diameter_max", p.particles.d_max, 0.0, HUGE_VAL, true);
+    if (p.particles.d_max < p.particles.d_min)
+      io::JsonObject::fail(parts.path_of("diameter_max"), "must be >= diameter_min");
+    p.particles.density = parts.number("density", p.particles.density, 0.0, HUGE_VAL, true);
+    p.particles.seed = std::uint64_t(parts.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+  }
+  parts.finish();
+
+  if (root.has("model")) {
+    auto m = root.object("model");
+    p.model.kappa = m.number("kappa", p.model.kappa, 0.0, HUGE_VAL, true);
+    p.model.sigma0 = m.number("sigma0", p.model.sigma0, 0.0, HUGE_VAL, true);
+    p.model.kt_over_kn = m.number("kt_over_kn", p.model.kt_over_kn, 0.0, HUGE_VAL, true);
+    p.model.zeta = m.number("zeta", p.model.zeta, 0.0, 0.999999);
+    p.model.zeta_t = m.number("zeta_t", p.model.zeta_t, 0.0, 0.999999);
+    p.model.mu = m.number("mu", p.model.mu, 0.0, 1e3);
+    m.finish();
+  }
+  const auto integ = root.string("integrator", "gear3", {"gear3", "velocity_verlet", "symplectic_euler"});
+  p.integrator = integ == "gear3" ? Integrator::gear3
+                 : integ == "velocity_verlet" ? Integrator::velocity_verlet
+                                              : Integrator::symplectic_euler;
+  if (root.has("neighbour_search")) {
+    auto ns = root.object("neighbour_search");
+    p.search = ns.string("type", "verlet", {"verlet", "cell"}) == "verlet" ? SearchKind::verlet
+                                                                             : SearchKind::cell;
+    p.skin = ns.number("skin", p.skin, 0.0, HUGE_VAL, p.search == SearchKind::verlet);
+    ns.finish();
+  }
+  p.dt_factor = root.number("dt_factor", p.dt_factor, 0.0, 1.0, true);
+  p.record_every_steps = std::size_t(root.integer("record_every_steps", (long long)p.record_every_steps, 1, 1'000'000'000));
+
+  const auto& stages = root.array("stages");
+  if (stages.empty()) io::JsonObject::fail("$.stages", "no stages");
+  for (std::size_t k = 0; k < stages.size(); ++k)
+    p.stages.push_back(detail::stage(stages[k], "$.stages[" + std::to_string(k) + "]", p, k));
+  root.finish();
+
+  // Stages that contradict each other or the particle source.
+  for (std::size_t k = 0; k < p.stages.size(); ++k) {
+    const auto& st = p.stages[k];
+    const std::string path = "$.stages[" + std::to_string(k) + "]";
+    if (st.type == "lattice" && k != 0)
+      io::JsonObject::fail(path + ".type", "a lattice (S0) can only be the first stage");
+    if (st.type == "lattice" && p.particles.from)
+      io::JsonObject::fail(path + ".type", "the particles come from a state file: no lattice stage");
+  }
+  if (!p.particles.from && p.stages.front().type != "lattice")
+    io::JsonObject::fail("$.stages[0].type", "without \"particles.from\" the first stage must be a lattice, got \"" +
+                                                 p.stages.front().type + "\"");
+  return p;
+}
+
+inline Protocol read_protocol(const std::filesystem::path& path, const std::filesystem::path& out_dir = {}) {
+  std::ifstream in(path);
+  if (!in) throw io::InputError(path.string(), "cannot open the protocol file");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw io::InputError(path.string(), std::string("not valid JSON: ") + e.what());
+  }
+  return parse_protocol(j, path.parent_path(), out_dir);
+}
+
+}  // namespace gdem::protocol

@@ -1,0 +1,95 @@
+// One row of a stage's time series, sampled from a simulation, and the CSV that holds them.
+#pragma once
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "gdem/io/atomic_file.hpp"
+#include "gdem/measure/coordination.hpp"
+#include "gdem/measure/energy.hpp"
+#include "gdem/measure/stress.hpp"
+#include "gdem/measure/unbalanced_force.hpp"
+#include "gdem/measure/void_ratio.hpp"
+
+namespace gdem::protocol {
+
+/// What is recorded of a state: stresses (compression positive), tau / sigma_n with
+/// tau = -(sigma_xy + sigma_yx) / 2, e, eps_v = -(A - A_ref) / A_ref (positive in
+/// compression), contacts, Z, Z*, x0, kinetic energy, unbalanced-force ratio.
+struct Row {
+  std::size_t step = 0;
+  double time = 0, gamma = 0, sxx = 0, syy = 0, sxy = 0, pressure = 0, tau_over_sigma_n = 0;
+  double void_ratio = 0, eps_v = 0;
+  std::size_t contacts = 0;
+  double z = 0, z_star = 0, rattler_fraction = 0, kinetic_energy = 0, unbalanced = 0;
+};
+
+template <class Sim>
+Row sample(const Sim& sim, std::size_t step, double time, double gamma, double area_ref,
+           double sigma_n) {
+  Row r;
+  r.step = step;
+  r.time = time;
+  r.gamma = gamma;
+  const Mat2 s = sim.stress();
+  r.sxx = s(0, 0);
+  r.syy = s(1, 1);
+  r.sxy = 0.5 * (s(0, 1) + s(1, 0));
+  r.pressure = measure::pressure(s);
+  r.tau_over_sigma_n = measure::simple_shear_stress(s) / sigma_n;
+  const double a = sim.cell().area();
+  r.void_ratio = measure::void_ratio(sim.particles().radius, a);
+  r.eps_v = (area_ref - a) / area_ref;
+  const auto c = measure::coordination(sim);
+  r.contacts = c.contacts;
+  r.z = c.z;
+  r.z_star = c.z_star;
+  r.rattler_fraction = c.rattler_fraction;
+  r.kinetic_energy = measure::kinetic_energy(sim.particles());
+  r.unbalanced = measure::unbalanced_force_ratio(sim);
+  return r;
+}
+
+/// Rows of one stage, written as CSV at the end of the stage.
+class TimeSeries {
+ public:
+  void add(const Row& r) {
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "%zu,%.10g,%.8g,%.10g,%.10g,%.10g,%.10g,%.8g,%.10g,%.8g,%zu,%.6g,%.6g,%.6g,%.6g,%.6g\n",
+                  r.step, r.time, r.gamma, r.sxx, r.syy, r.sxy, r.pressure, r.tau_over_sigma_n,
+                  r.void_ratio, r.eps_v, r.contacts, r.z, r.z_star, r.rattler_fraction,
+                  r.kinetic_energy, r.unbalanced);
+    body_ += buf;
+    last_ = r;
+    ++rows_;
+  }
+  std::size_t rows() const { return rows_; }
+  const Row& last() const { return last_; }
+  void write(const std::filesystem::path& path) const {
+    io::write_atomically(path,
+                         "step,time,gamma,sigma_xx,sigma_yy,sigma_xy,pressure,tau_over_sigma_n,"
+                         "void_ratio,eps_v,contacts,z,z_star,rattler_fraction,kinetic_energy,"
+                         "unbalanced_force\n" +
+                             body_);
+  }
+
+ private:
+  std::string body_;
+  Row last_;
+  std::size_t rows_ = 0;
+};
+
+/// The measures every stage summary reports, from its last row.
+inline nlohmann::json summary_measures(const Row& r) {
+  return {{"void_ratio", r.void_ratio},       {"contacts", r.contacts},
+          {"rattler_fraction", r.rattler_fraction}, {"coordination", r.z_star},
+          {"coordination_all", r.z},          {"pressure", r.pressure},
+          {"kinetic_energy", r.kinetic_energy}, {"unbalanced_force", r.unbalanced}};
+}
+
+}  // namespace gdem::protocol

@@ -1,0 +1,120 @@
+#!/usr/bin/env python3
+"""Runs the study's protocols (examples/paper/<size>/) with several processes, in the order
+their "particles.after" dependencies require, skipping runs already complete (resume),
+then prints a table of the results. Called by scripts/study."""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+
+def load(folder):
+    runs = {}
+    for f in sorted(os.listdir(folder)):
+        if f.endswith(".json"):
+            with open(os.path.join(folder, f)) as h:
+                runs[f[:-5]] = json.load(h)
+    return runs
+
+
+def after(doc):
+    return doc.get("particles", {}).get("after")
+
+
+def complete(out, name):
+    try:
+        with open(os.path.join(out, name, "summary.json")) as h:
+            return "final_state" in json.load(h)
+    except (OSError, ValueError):
+        return False
+
+
+def run_one(binary, protocol, out, name):
+    os.makedirs(os.path.join(out, name), exist_ok=True)
+    t0 = time.time()
+    with open(os.path.join(out, name, "log.txt"), "w") as log:
+        rc = subprocess.call([binary, protocol, "--out", os.path.join(out, name)], stderr=log,
+                             stdout=log)
+    return name, rc, time.time() - t0
+
+
+def table(out, names):
+    rows = []
+    for name in names:
+        try:
+            with open(os.path.join(out, name, "summary.json")) as h:
+                s = json.load(h)
+        except (OSError, ValueError):
+            rows.append(f"{name:28s} (no result)")
+            continue
+        last = s["stages"][-1]
+        line = (f"{name:28s} e {last['void_ratio']:.4f}  contacts {last['contacts']:6d}  "
+                f"x0 {last['rattler_fraction']:.3f}  Z* {last['coordination']:.3f}")
+        if last["type"] == "shear":
+            line += (f"  tau/sn max {last['tau_over_sigma_n_max']:.3f} at gamma "
+                     f"{last['gamma_at_peak']:.3f}  phi {last['friction_angle_deg']:.1f}  "
+                     f"eps_v {last['eps_v_final']:+.4f}")
+        if not s.get("converged", True):
+            line += "  (equilibrium NOT reached)"
+        rows.append(line)
+    return "\n".join(rows)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("size", choices=["quick", "full"])
+    ap.add_argument("names", nargs="*", help="protocols to run (default: all); dependencies are added")
+    ap.add_argument("--bin", required=True)
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    a = ap.parse_args()
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples", "paper", a.size)
+    out = os.path.abspath(a.out or os.path.join("out", "paper-" + a.size))
+    runs = load(root)
+    wanted = a.names or list(runs)
+    for n in wanted:
+        if n not in runs:
+            sys.exit(f"study: no protocol {n} in {root}")
+    todo, stack = set(), list(wanted)
+    while stack:
+        n = stack.pop()
+        if n not in todo:
+            todo.add(n)
+            if after(runs[n]):
+                stack.append(after(runs[n]))
+    done = {n for n in todo if complete(out, n)}
+    failed = set()
+    if done:
+        print(f"study: {len(done)} runs already complete in {out}, resuming", file=sys.stderr)
+    pending = sorted(todo - done, key=lambda n: (not n.startswith("prep-A"), n))
+    running = {}
+    with ProcessPoolExecutor(max_workers=a.jobs) as pool:
+        while pending or running:
+            for n in list(pending):
+                dep = after(runs[n])
+                if dep in failed:
+                    pending.remove(n)
+                    failed.add(n)
+                    print(f"study: {n} skipped ({dep} failed)", file=sys.stderr)
+                elif (dep is None or dep in done) and len(running) < a.jobs:
+                    pending.remove(n)
+                    running[pool.submit(run_one, a.bin, os.path.join(root, n + ".json"), out, n)] = n
+            if not running:
+                break
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in finished:
+                name, rc, wall = f.result()
+                del running[f]
+                ok = rc in (0, 3)
+                (done if ok else failed).add(name)
+                print(f"study: {name} {'done' if ok else 'FAILED (rc %d)' % rc} in {wall:.0f} s"
+                      + ("" if ok else f", see {os.path.join(out, name, 'log.txt')}"), file=sys.stderr)
+    print(table(out, sorted(todo)))
+    sys.exit(1 if failed else 0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,219 @@
+// Protocols: strict parsing with errors that name the JSON path, exact state files, and
+// exact carry-over of the state between compiled configurations.
+#define BOOST_TEST_MODULE protocol
+#include <boost/test/unit_test.hpp>
+
+#include <filesystem>
+#include <string>
+
+#include "gdem/catalogue.hpp"
+#include "gdem/protocol/protocol.hpp"
+#include "gdem/protocol/runner.hpp"
+#include "gdem/protocol/state.hpp"
+#include "gdem/protocol/state_file.hpp"
+#include "support.hpp"
+
+using namespace gdem;
+using nlohmann::json;
+
+namespace {
+json minimal() {
+  return json::parse(R"({"particles": {"count": 64}, "stages": [{"type": "lattice"},
+      {"type": "shake", "diameters": 2}, {"type": "compress", "mu": 0.3}]})");
+}
+
+// The error of parsing `doc`: its path and message (empty if it parses).
+std::pair<std::string, std::string> error_of(const json& doc) {
+  try {
+    protocol::parse_protocol(doc, ".");
+  } catch (const io::InputError& e) {
+    return {e.path(), e.what()};
+  }
+  return {};
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(a_valid_protocol_parses_with_its_defaults) {
+  const auto p = protocol::parse_protocol(minimal(), ".");
+  BOOST_TEST(p.particles.count == 64u);
+  BOOST_TEST(p.stages.size() == 3u);
+  BOOST_TEST(std::get<protocol::CompressStage>(p.stages[2].spec).mu == 0.3);
+  BOOST_TEST(std::get<protocol::CompressStage>(p.stages[2].spec).sigma0 == 1.0);
+  BOOST_TEST(std::get<protocol::ShakeStage>(p.stages[1].spec).diameters == 2.0);
+  BOOST_TEST(p.model.kn() == 1e4);
+}
+
+BOOST_AUTO_TEST_CASE(unknown_keys_are_errors_naming_their_path) {
+  auto doc = minimal();
+  doc["stages"][1]["diameterz"] = 3;
+  const auto [path, what] = error_of(doc);
+  BOOST_TEST(path == "$.stages[1].diameterz");
+  BOOST_TEST(what.find("unknown key") != std::string::npos);
+  doc = minimal();
+  doc["modle"] = json::object();
+  BOOST_TEST(error_of(doc).first == "$.modle");
+}
+
+BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
+  struct Case {
+    const char* pointer;
+    json value;
+    const char* path;
+    const char* says;
+  };
+  const Case cases[] = {
+      {"/stages/2/mu", -1, "$.stages[2].mu", "-1"},
+      {"/model/kappa", 0, "$.model.kappa", "must be > 0"},
+      {"/model/kappa", "big", "$.model.kappa", "expected a number, got \"big\""},
+      {"/model/zeta", 1.0, "$.model.zeta", "must be <="},
+      {"/particles/count", 63, "$.particles.count", "perfect square"},
+      {"/particles/diameter_min", -0.1, "$.particles.diameter_min", "must be > 0"},
+      {"/integrator", "rk4", "$.integrator", "must be one of"},
+      {"/dt_factor", 2.0, "$.dt_factor", "must be <= 1"},
+      {"/stages/1/type", "wiggle", "$.stages[1].type", "must be one of"},
+      {"/stages", json::array(), "$.stages", "no stages"},
+  };
+  for (const auto& c : cases) {
+    auto doc = minimal();
+    doc[json::json_pointer(c.pointer)] = c.value;
+    const auto [path, what] = error_of(doc);
+    BOOST_TEST(path == c.path, c.pointer);
+    BOOST_TEST(what.find(c.says) != std::string::npos, c.pointer << ": " << what);
+  }
+}
+
+BOOST_AUTO_TEST_CASE(contradictory_stages_are_refused) {
+  auto doc = minimal();
+  doc["stages"][1] = {{"type", "lattice"}};  // a second lattice
+  BOOST_TEST(error_of(doc).first == "$.stages[1].type");
+  doc = minimal();
+  doc["stages"].erase(0);  // no lattice and no state to start from
+  BOOST_TEST(error_of(doc).first == "$.stages[0].type");
+  doc = minimal();
+  doc["particles"] = {{"from", "x.json"}};  // a state and a lattice
+  BOOST_TEST(error_of(doc).first == "$.stages[0].type");
+  doc = minimal();
+  doc["particles"] = {{"from", "x.json"}, {"after", "run"}};
+  BOOST_TEST(error_of(doc).first == "$.particles.after");
+}
+
+BOOST_AUTO_TEST_CASE(state_file_round_trips_exactly) {
+  protocol::State st;
+  st.density = 1.3;
+  st.time = 12.345678901234567;
+  st.h << 10.1, 0.3333333333333333, 0.0, 9.7;
+  st.h_dot << 0.0, 1e-3, 0.0, -2.5e-7;
+  auto p = test::random_discs<true>(50, 0.1, 0.3, 4, 1.0);
+  st.radius = p.radius;
+  st.s = p.s;
+  st.v = p.v;
+  st.omega = p.angular.omega;
+  st.springs = {{0, 3, 1.0 / 3.0}, {0, 7, -2e-9}, {4, 5, 0.1}};
+  const auto back = protocol::state_from_json(json::parse(protocol::to_json(st).dump()), "$");
+  BOOST_TEST(back.density == st.density);
+  BOOST_TEST(back.time == st.time);
+  BOOST_TEST((back.h == st.h));
+  BOOST_TEST((back.h_dot == st.h_dot));
+  BOOST_TEST(back.radius == st.radius);
+  BOOST_TEST((back.s == st.s));
+  BOOST_TEST((back.v == st.v));
+  BOOST_TEST(back.omega == st.omega);
+  BOOST_REQUIRE(back.springs.size() == 3u);
+  BOOST_TEST(back.springs[0].u == 1.0 / 3.0);
+  BOOST_TEST(back.springs[2].i == 4u);
+}
+
+BOOST_AUTO_TEST_CASE(bad_state_files_are_errors_naming_their_path) {
+  protocol::State st;
+  st.radius = {0.1, 0.2};
+  st.s = {Vec2(0.1, 0.1), Vec2(0.5, 0.5)};
+  st.v = {Vec2::Zero(), Vec2::Zero()};
+  st.omega = {0.0, 0.0};
+  auto doc = protocol::to_json(st);
+  doc["discs"]["radius"][1] = -0.2;
+  try {
+    protocol::state_from_json(doc, "$");
+    BOOST_FAIL("a negative radius was accepted");
+  } catch (const io::InputError& e) {
+    BOOST_TEST(e.path() == "$.discs.radius[1]");
+  }
+  doc = protocol::to_json(st);
+  doc["springs"] = json::parse("[[1, 0, 0.5]]");  // i > j
+  BOOST_CHECK_THROW(protocol::state_from_json(doc, "$"), io::InputError);
+  doc = protocol::to_json(st);
+  doc["discs"]["s"].erase(1);  // lengths differ
+  BOOST_CHECK_THROW(protocol::state_from_json(doc, "$"), io::InputError);
+  doc = protocol::to_json(st);
+  doc["h"] = json::parse("[[1, 0], [0, -1]]");  // inverted cell
+  BOOST_CHECK_THROW(protocol::state_from_json(doc, "$"), io::InputError);
+}
+
+BOOST_AUTO_TEST_CASE(switching_configuration_carries_the_state_exactly) {
+  // A frictional assembly in a controlled cell is captured, then rebuilt as a fresh
+  // simulation of another configuration (a fixed cell) from the state: same springs,
+  // hence the same forces to the last bit.
+  auto p = test::random_discs<true>(200, 0.2, 0.3, 9, 0.5);
+  const double side = test::side_for_void_ratio(p, 0.3);
+  using A = Simulation<contact::LinearFrictional, integrate::Gear3, cell::Controlled, search::VerletList>;
+  using B = Simulation<contact::LinearFrictional, integrate::Gear3, cell::Fixed, search::VerletList>;
+  A a(contact::LinearFrictional{}, cell::Controlled(test::square(side), cell::Control::isotropic(1.0, 10.0)),
+      search::VerletList(0.05), std::move(p), 1e-5);
+  a.run(300);
+  protocol::State st;
+  st.radius = a.particles().radius;
+  st.s.resize(st.radius.size());
+  st.v.resize(st.radius.size());
+  st.omega.resize(st.radius.size());
+  protocol::capture(a, st);
+  BOOST_TEST(st.springs.size() > 50u);
+  const auto st2 = protocol::state_from_json(json::parse(protocol::to_json(st).dump()), "$");
+  B b(contact::LinearFrictional{}, cell::Fixed(st2.h), search::VerletList(0.05),
+      protocol::to_particles<true>(st2), 1e-5);
+  protocol::load_springs(b, st2);
+  protocol::State st3 = st2;
+  protocol::capture(b, st3);
+  BOOST_TEST(st3.springs.size() == st.springs.size());
+  for (std::size_t k = 0; k < st.springs.size(); ++k) BOOST_TEST(st3.springs[k].u == st.springs[k].u);
+  // Forces from the springs: recompute a's forces at the same wrapped state for comparison.
+  A a2(contact::LinearFrictional{}, cell::Controlled(st2.h, cell::Control::isotropic(1.0, 10.0)),
+       search::VerletList(0.05), protocol::to_particles<true>(st2), 1e-5);
+  protocol::load_springs(a2, st2);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < st.size(); ++i) worst = std::max(worst, (a2.particles().f[i] - b.particles().f[i]).norm());
+  BOOST_TEST(worst == 0.0);
+  (void)a2;
+}
+
+BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
+  const auto out = std::filesystem::temp_directory_path() / "gdem-protocol-test";
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(out);
+  auto doc = json::parse(R"({"particles": {"count": 100, "seed": 2}, "stages": [
+      {"type": "lattice"}, {"type": "shake", "diameters": 3},
+      {"type": "compress", "mu": 0.3, "equilibrium": {"stress_tolerance": 1e-3, "kinetic_energy": 1e-6}},
+      {"type": "dilate"}, {"type": "save", "file": "dilated.json"},
+      {"type": "shear", "mu": 0.3, "gamma_max": 0.004, "inertial_number": 1e-2}]})");
+  const auto p = protocol::parse_protocol(doc, ".");
+  bool converged = false;
+  const auto summary = protocol::run_protocol(p, protocol::initial_state(p), out, converged);
+  BOOST_TEST(converged);
+  BOOST_REQUIRE(summary["stages"].size() == 6u);
+  for (const auto& s : summary["stages"])
+    for (const char* key : {"name", "steps", "time", "wall_seconds", "particle_steps_per_second",
+                            "void_ratio", "contacts", "rattler_fraction", "coordination",
+                            "coordination_all", "pressure"})
+      if (s["type"] != "save") BOOST_TEST(s.contains(key), s["name"] << " lacks " << key);
+  const auto& compress = summary["stages"][2];
+  BOOST_TEST(std::abs(compress["pressure"].get<double>() - 1.0) < 1e-3);
+  BOOST_TEST(summary["stages"][3]["contacts"].get<int>() == 0);  // dilation opened them all
+  const auto& shear = summary["stages"][5];
+  for (const char* key : {"tau_over_sigma_n_max", "gamma_at_peak", "friction_angle_deg", "eps_v_final"})
+    BOOST_TEST(shear.contains(key));
+  BOOST_TEST(shear["gamma"].get<double>() >= 0.004);
+  BOOST_TEST(std::filesystem::exists(out / "state.json"));
+  BOOST_TEST(std::filesystem::exists(out / "dilated.json"));
+  BOOST_TEST(std::filesystem::exists(out / "5-shear.csv"));
+  const auto final_state = protocol::read_state(out / "state.json");
+  BOOST_TEST(final_state.size() == 100u);
+  BOOST_TEST(!final_state.springs.empty());
+}
