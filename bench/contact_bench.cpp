@@ -16,7 +16,8 @@ std::vector<ContactKinematics> sample_kinematics(std::size_t n) {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<ContactKinematics> k(n);
-  for (auto& x : k) x = {1e-3 * u(rng), u(rng) - 0.5, u(rng) - 0.5, 0.02 + 0.05 * u(rng), 1e-5 * (u(rng) - 0.5)};
+  for (auto& x : k)
+    x = {1e-3 * u(rng), u(rng) - 0.5, u(rng) - 0.5, 0.02 + 0.05 * u(rng), 1e-5 * (u(rng) - 0.5)};
   return k;
 }
 

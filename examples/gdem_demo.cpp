@@ -31,7 +31,9 @@ struct Options {
 [[noreturn]] void usage(const char* msg) {
   std::fprintf(stderr,
                "%s\nusage: gdem-demo [--side N] [--mu MU] [--kappa K] [--zeta Z] [--dt-factor F] "
-               "[--seed S] [--cell-damping ZC]\n  (ZC: cell damping as a fraction of the critical damping of the cell mode, default 0.2)\n  prepares side^2 discs by isotropic compression to sigma0 = 1 and "
+               "[--seed S] [--cell-damping ZC]\n  (ZC: cell damping as a fraction of the critical "
+               "damping of the cell mode, default 0.2)\n  prepares side^2 discs by isotropic "
+               "compression to sigma0 = 1 and "
                "prints e, contacts, Z, Z*, pressure\n",
                msg);
   std::exit(2);
@@ -96,12 +98,13 @@ int run(const Options& o) {
   const auto t0 = std::chrono::steady_clock::now();
   prep::EquilibriumRule rule;
   io::Progress progress("compress");
-  const auto st = prep::run_to_equilibrium(sim, rule, o.cell_damping, [&](const prep::EquilibriumStatus& s) {
-    char m[160];
-    std::snprintf(m, sizeof m, "p/sigma0 = %.5f  e = %.4f  Ek = %.1e  unbalanced = %.1e",
-                  s.pressure / sigma0, s.void_ratio, s.kinetic, s.unbalanced);
-    progress.update(-1.0, s.steps, m);
-  });
+  const auto st =
+      prep::run_to_equilibrium(sim, rule, o.cell_damping, [&](const prep::EquilibriumStatus& s) {
+        char m[160];
+        std::snprintf(m, sizeof m, "p/sigma0 = %.5f  e = %.4f  Ek = %.1e  unbalanced = %.1e",
+                      s.pressure / sigma0, s.void_ratio, s.kinetic, s.unbalanced);
+        progress.update(-1.0, s.steps, m);
+      });
   progress.finish();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto c = measure::coordination(sim);

@@ -13,12 +13,13 @@ namespace fs = std::filesystem;
 
 namespace {
 [[noreturn]] void usage(const char* why) {
-  std::fprintf(stderr,
-               "%s\nusage: gdem-run PROTOCOL.json [--out DIR]\n"
-               "  runs the protocol's stages and writes DIR/summary.json, one CSV time series per\n"
-               "  stage and DIR/state.json (default DIR: out/<protocol name>)\n"
-               "exit status: 0 done, 1 run-time failure, 2 bad input, 3 an equilibrium not reached\n",
-               why);
+  std::fprintf(
+      stderr,
+      "%s\nusage: gdem-run PROTOCOL.json [--out DIR]\n"
+      "  runs the protocol's stages and writes DIR/summary.json, one CSV time series per\n"
+      "  stage and DIR/state.json (default DIR: out/<protocol name>)\n"
+      "exit status: 0 done, 1 run-time failure, 2 bad input, 3 an equilibrium not reached\n",
+      why);
   std::exit(2);
 }
 }  // namespace
@@ -55,7 +56,8 @@ int main(int argc, char** argv) {
       try {
         require_exact_minimum_image(initial.h, 2.0 * r_max + p.skin);
       } catch (const std::invalid_argument& e) {
-        throw io::InputError(p.particles.after.empty() ? "$.particles.from" : "$.particles.after", e.what());
+        throw io::InputError(p.particles.after.empty() ? "$.particles.from" : "$.particles.after",
+                             e.what());
       }
     }
   } catch (const io::InputError& e) {
@@ -66,7 +68,8 @@ int main(int argc, char** argv) {
     fs::create_directories(out);
     bool converged = true;
     const auto summary = protocol::run_protocol(p, std::move(initial), out, converged);
-    std::fprintf(stderr, "gdem-run: %zu stages done, results in %s\n", summary["stages"].size(), out.c_str());
+    std::fprintf(stderr, "gdem-run: %zu stages done, results in %s\n", summary["stages"].size(),
+                 out.c_str());
     return converged ? 0 : 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "gdem-run: error: %s\n", e.what());

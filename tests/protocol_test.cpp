@@ -154,9 +154,12 @@ BOOST_AUTO_TEST_CASE(switching_configuration_carries_the_state_exactly) {
   // hence the same forces to the last bit.
   auto p = test::random_discs<true>(200, 0.2, 0.3, 9, 0.5);
   const double side = test::side_for_void_ratio(p, 0.3);
-  using A = Simulation<contact::LinearFrictional, integrate::Gear3, cell::Controlled, search::VerletList>;
-  using B = Simulation<contact::LinearFrictional, integrate::Gear3, cell::Fixed, search::VerletList>;
-  A a(contact::LinearFrictional{}, cell::Controlled(test::square(side), cell::Control::isotropic(1.0, 10.0)),
+  using A =
+      Simulation<contact::LinearFrictional, integrate::Gear3, cell::Controlled, search::VerletList>;
+  using B =
+      Simulation<contact::LinearFrictional, integrate::Gear3, cell::Fixed, search::VerletList>;
+  A a(contact::LinearFrictional{},
+      cell::Controlled(test::square(side), cell::Control::isotropic(1.0, 10.0)),
       search::VerletList(0.05), std::move(p), 1e-5);
   a.run(300);
   protocol::State st;
@@ -173,13 +176,15 @@ BOOST_AUTO_TEST_CASE(switching_configuration_carries_the_state_exactly) {
   protocol::State st3 = st2;
   protocol::capture(b, st3);
   BOOST_TEST(st3.springs.size() == st.springs.size());
-  for (std::size_t k = 0; k < st.springs.size(); ++k) BOOST_TEST(st3.springs[k].u == st.springs[k].u);
+  for (std::size_t k = 0; k < st.springs.size(); ++k)
+    BOOST_TEST(st3.springs[k].u == st.springs[k].u);
   // Forces from the springs: recompute a's forces at the same wrapped state for comparison.
   A a2(contact::LinearFrictional{}, cell::Controlled(st2.h, cell::Control::isotropic(1.0, 10.0)),
        search::VerletList(0.05), protocol::to_particles<true>(st2), 1e-5);
   protocol::load_springs(a2, st2);
   double worst = 0.0;
-  for (std::size_t i = 0; i < st.size(); ++i) worst = std::max(worst, (a2.particles().f[i] - b.particles().f[i]).norm());
+  for (std::size_t i = 0; i < st.size(); ++i)
+    worst = std::max(worst, (a2.particles().f[i] - b.particles().f[i]).norm());
   BOOST_TEST(worst == 0.0);
   (void)a2;
 }
@@ -199,15 +204,16 @@ BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
   BOOST_TEST(converged);
   BOOST_REQUIRE(summary["stages"].size() == 6u);
   for (const auto& s : summary["stages"])
-    for (const char* key : {"name", "steps", "time", "wall_seconds", "particle_steps_per_second",
-                            "void_ratio", "contacts", "rattler_fraction", "coordination",
-                            "coordination_all", "pressure"})
+    for (const char* key :
+         {"name", "steps", "time", "wall_seconds", "particle_steps_per_second", "void_ratio",
+          "contacts", "rattler_fraction", "coordination", "coordination_all", "pressure"})
       if (s["type"] != "save") BOOST_TEST(s.contains(key), s["name"] << " lacks " << key);
   const auto& compress = summary["stages"][2];
   BOOST_TEST(std::abs(compress["pressure"].get<double>() - 1.0) < 1e-3);
   BOOST_TEST(summary["stages"][3]["contacts"].get<int>() == 0);  // dilation opened them all
   const auto& shear = summary["stages"][5];
-  for (const char* key : {"tau_over_sigma_n_max", "gamma_at_peak", "friction_angle_deg", "eps_v_final"})
+  for (const char* key :
+       {"tau_over_sigma_n_max", "gamma_at_peak", "friction_angle_deg", "eps_v_final"})
     BOOST_TEST(shear.contains(key));
   BOOST_TEST(shear["gamma"].get<double>() >= 0.004);
   BOOST_TEST(std::filesystem::exists(out / "state.json"));

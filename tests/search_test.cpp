@@ -109,7 +109,8 @@ bool list_has_every_contact(const Sim& sim) {
   search::BruteForce{}.build(s, sim.particles().radius, sim.cell().h(), brute);
   std::vector<std::pair<std::uint32_t, std::uint32_t>> want, got;
   for (std::size_t k = 0; k < brute.size(); ++k) want.emplace_back(brute.i[k], brute.j[k]);
-  for (const auto& e : touching(sim.pairs(), sim.particles().s, sim.particles().radius, sim.cell().h()))
+  for (const auto& e :
+       touching(sim.pairs(), sim.particles().s, sim.particles().radius, sim.cell().h()))
     got.emplace_back(std::get<0>(e), std::get<1>(e));
   return got == want;
 }
@@ -118,8 +119,8 @@ bool list_has_every_contact(const Sim& sim) {
 BOOST_AUTO_TEST_CASE(verlet_list_follows_a_purely_affine_shear) {
   // Discs too heavy to move: only the cell's deformation brings pairs together, which the
   // stretch term of the rebuild rule must catch.
-  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet,
-                         cell::Controlled, search::VerletList>;
+  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Controlled,
+                         search::VerletList>;
   auto p = test::random_discs<false>(400, 0.1, 0.25, 8, 0.0, 1e12);
   const double side = test::side_for_void_ratio(p, 0.5);
   cell::Control shear;

@@ -84,7 +84,8 @@ class Simulation {
   template <class F>
   void assign_history(F&& history_of) {
     static_assert(stores_history, "this contact law keeps no history to assign");
-    for (std::size_t k = 0; k < pairs_.size(); ++k) history_[k] = history_of(pairs_.i[k], pairs_.j[k]);
+    for (std::size_t k = 0; k < pairs_.size(); ++k)
+      history_[k] = history_of(pairs_.i[k], pairs_.j[k]);
     restart();
   }
 
@@ -238,9 +239,12 @@ class Simulation {
         const auto& a = p_.angular;
         kin.slip_rate = v_rel.dot(t) - (p_.radius[i] * a.omega[i] + p_.radius[j] * a.omega[j]);
         if (advance) {
+          // Relative displacement over the step, projected on t at mid-step (midpoint rule
+          // for the turning contact frame).
           Vec2 du = a.dr[j] - a.dr[i];
           if constexpr (Cell::deforming) du += step * (l * r);
-          kin.slip = du.dot(t) - (p_.radius[i] * a.dtheta[i] + p_.radius[j] * a.dtheta[j]);
+          const Vec2 t_mid = perp((r - 0.5 * du).normalized());
+          kin.slip = du.dot(t_mid) - (p_.radius[i] * a.dtheta[i] + p_.radius[j] * a.dtheta[j]);
         }
       }
       ContactForce c;

@@ -111,6 +111,62 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(observed_order_with_velocity_dependent_forces, Ste
 }
 
 namespace {
+/// A smooth frictional problem: the same pre-compressed chain moving sideways, u_y = +-a,
+/// with elastic tangential springs (mu large, no damping) and rotations. Returns the
+/// transverse position of disc 0 after `periods` longitudinal periods.
+template <class Step>
+double frictional_chain(int steps_per_period) {
+  using Sim = Simulation<contact::LinearFrictional, Step, cell::Fixed, search::BruteForce>;
+  const double radius = 0.5, delta = 0.01, a = 0.01;
+  const double length = 4.0 * (2.0 * radius - delta), spacing = length / 4.0;
+  Mat2 h;
+  h << length, 0.0, 0.0, 4.0;
+  std::vector<test::Disc> chain;
+  for (int i = 0; i < 4; ++i)
+    chain.push_back({Vec2(spacing * (i + 0.5), 2.0 + (i % 2 ? -a : a)), radius,
+                     Vec2(0.0, i % 2 ? 0.3 : -0.3), i % 2 ? 0.5 : -0.5});
+  auto p = test::discs<true>(h, chain);
+  const double m = p.mass[0];
+  contact::LinearFrictional::Params prm;
+  prm.normal.kn = kn;
+  prm.normal.zeta = 0.0;
+  prm.tangential.mu = 1e3;
+  const double period = 2.0 * pi / std::sqrt(4.0 * kn / m);
+  const int n = 9 * steps_per_period / 4;
+  Sim sim(contact::LinearFrictional(prm), cell::Fixed(h), search::BruteForce{}, std::move(p),
+          2.25 * period / n);
+  sim.run(std::size_t(n));
+  BOOST_REQUIRE(sim.pairs().size() == 4u);
+  return (h * sim.particles().s[0]).y();
+}
+
+template <class Step>
+double frictional_order() {
+  const double reference = frictional_chain<Step>(64 << 8);
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  const int k_max = 4;
+  for (int k = 0; k < k_max; ++k) {
+    const int steps = 64 << k;
+    const double err = std::abs(frictional_chain<Step>(steps) - reference);
+    BOOST_TEST_MESSAGE("order " << Step::order << " frictional steps/period " << steps << " error "
+                                << err);
+    const double x = std::log(1.0 / steps), y = std::log(err);
+    sx += x, sy += y, sxx += x * x, sxy += x * y;
+  }
+  return (k_max * sxy - sx * sy) / (k_max * sxx - sx * sx);
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE_TEMPLATE(observed_order_with_tangential_springs, Step, Steppers) {
+  // The springs integrate the slip from the stepper's own predicted displacement, so the
+  // frictional scene keeps each scheme's order (reference: the same scheme, 256x finer).
+  const double p = frictional_order<Step>();
+  BOOST_TEST_MESSAGE("order " << Step::order << ": observed " << p
+                              << " (elastic tangential springs)");
+  BOOST_TEST(std::abs(p - Step::order) <= order_tolerance);
+}
+
+namespace {
 template <class Step>
 constexpr double energy_bound =
     0.0;  // max |E(t) - E(0)| / E(0) over 1e5 steps, dt = 0.02 sqrt(m/kN)

@@ -36,7 +36,8 @@ class JsonObject {
   std::string path_of(const std::string& key) const { return path_ + "." + key; }
 
   /// A number in [lo, hi] (open at `lo` if lo_open); `fallback` when absent, unless required.
-  double number(const std::string& key, double fallback, double lo, double hi, bool lo_open = false) {
+  double number(const std::string& key, double fallback, double lo, double hi,
+                bool lo_open = false) {
     if (!has(key)) return fallback;
     return number_required(key, lo, hi, lo_open);
   }
@@ -45,7 +46,8 @@ class JsonObject {
     if (!v.is_number()) fail(path_of(key), "expected a number, got " + shown(v));
     const double x = v.get<double>();
     if (lo_open ? !(x > lo) : !(x >= lo))
-      fail(path_of(key), "must be " + std::string(lo_open ? "> " : ">= ") + num(lo) + ", got " + shown(v));
+      fail(path_of(key),
+           "must be " + std::string(lo_open ? "> " : ">= ") + num(lo) + ", got " + shown(v));
     if (!(x <= hi)) fail(path_of(key), "must be <= " + num(hi) + ", got " + shown(v));
     return x;
   }
@@ -55,7 +57,8 @@ class JsonObject {
     if (!v.is_number_integer()) fail(path_of(key), "expected an integer, got " + shown(v));
     const long long x = v.get<long long>();
     if (x < lo || x > hi)
-      fail(path_of(key), "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + shown(v));
+      fail(path_of(key),
+           "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + shown(v));
     return x;
   }
   bool boolean(const std::string& key, bool fallback) {
@@ -69,7 +72,8 @@ class JsonObject {
     if (!has(key)) return fallback;
     return string_required(key, choices);
   }
-  std::string string_required(const std::string& key, const std::vector<std::string>& choices = {}) {
+  std::string string_required(const std::string& key,
+                              const std::vector<std::string>& choices = {}) {
     const auto& v = get(key);
     if (!v.is_string()) fail(path_of(key), "expected a string, got " + shown(v));
     const auto s = v.get<std::string>();
@@ -97,7 +101,8 @@ class JsonObject {
   /// Rejects keys that were never read: a typo must not be ignored silently.
   void finish() const {
     for (auto it = j_.begin(); it != j_.end(); ++it)
-      if (!used_.count(it.key())) fail(path_of(it.key()), "unknown key (value " + shown(it.value()) + ")");
+      if (!used_.count(it.key()))
+        fail(path_of(it.key()), "unknown key (value " + shown(it.value()) + ")");
   }
 
   [[noreturn]] static void fail(const std::string& path, const std::string& what) {

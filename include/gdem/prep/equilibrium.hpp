@@ -7,9 +7,9 @@
 #include <stdexcept>
 
 #include "gdem/measure/energy.hpp"
-#include "gdem/prep/cell_damping.hpp"
 #include "gdem/measure/unbalanced_force.hpp"
 #include "gdem/measure/void_ratio.hpp"
+#include "gdem/prep/cell_damping.hpp"
 
 namespace gdem::prep {
 
@@ -68,8 +68,8 @@ EquilibriumStatus equilibrium_status(const Sim& sim) {
 /// At every check the cell's damping is reset to `cell_damping_ratio` of critical for the
 /// current contact network (`damp_cell`), and `observe(status)` is called (progress).
 template <class Sim, class Observer>
-EquilibriumStatus run_to_equilibrium(Sim& sim, const EquilibriumRule& rule, double cell_damping_ratio,
-                                     Observer&& observe) {
+EquilibriumStatus run_to_equilibrium(Sim& sim, const EquilibriumRule& rule,
+                                     double cell_damping_ratio, Observer&& observe) {
   if (rule.check_every == 0 || rule.hold == 0)
     throw std::invalid_argument("equilibrium rule: check_every and hold must be positive");
   std::size_t steps = 0, passed = 0;

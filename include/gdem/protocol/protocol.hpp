@@ -20,9 +20,9 @@ namespace gdem::protocol {
 
 struct ParticlesSpec {
   std::optional<std::filesystem::path> from;  ///< start from a saved state instead of a lattice
-  std::string after;  ///< or from the final state of the sibling run `after` (OUT/../after)
-  std::size_t count = 0;                      ///< N, a perfect square (square lattice)
-  double d_min = 0.25, d_max = 0.5;           ///< diameters uniform in [d_min, d_max]
+  std::string after;      ///< or from the final state of the sibling run `after` (OUT/../after)
+  std::size_t count = 0;  ///< N, a perfect square (square lattice)
+  double d_min = 0.25, d_max = 0.5;  ///< diameters uniform in [d_min, d_max]
   double density = 1.0;
   std::uint64_t seed = 1;
 };
@@ -42,9 +42,9 @@ enum class SearchKind { verlet, cell };
 
 /// Cell settings of the stress-controlled stages.
 struct CellSettings {
-  double mass = 0.0;             ///< cell mass M in mean disc masses (0: the total disc mass)
-  double damping_ratio = 0.2;    ///< cell damping, a fraction of the critical damping of the
-                                 ///< cell mode estimated from the affine stiffness (prep::damp_cell)
+  double mass = 0.0;           ///< cell mass M in mean disc masses (0: the total disc mass)
+  double damping_ratio = 0.2;  ///< cell damping, a fraction of the critical damping of the
+                               ///< cell mode estimated from the affine stiffness (prep::damp_cell)
   double max_strain_rate = 0.0;  ///< cap on |hdot| / |h| (0: none)
 };
 
@@ -52,11 +52,11 @@ struct LatticeStage {
   double e0 = 1.0;
 };
 struct ShakeStage {
-  double diameters = 100.0;     ///< stop when every disc has travelled K of its diameters
-  double energy = 0.1;          ///< target kinetic energy per disc / (sigma0 d^2)
-  double redraw_below = 0.5;    ///< redraw velocities when E_k falls below this x target
-  double zeta = 0.1;            ///< contact damping while shaking (weakly dissipative)
-  double mu = 0.0;              ///< friction while shaking (frictionless in the study)
+  double diameters = 100.0;   ///< stop when every disc has travelled K of its diameters
+  double energy = 0.1;        ///< target kinetic energy per disc / (sigma0 d^2)
+  double redraw_below = 0.5;  ///< redraw velocities when E_k falls below this x target
+  double zeta = 0.1;          ///< contact damping while shaking (weakly dissipative)
+  double mu = 0.0;            ///< friction while shaking (frictionless in the study)
   std::uint64_t seed = 1;
   std::size_t max_steps = 100'000'000;
 };
@@ -95,8 +95,8 @@ struct Protocol {
   Model model;
   Integrator integrator = Integrator::gear3;
   SearchKind search = SearchKind::verlet;
-  double skin = 0.025;      ///< Verlet-list skin (length)
-  double dt_factor = 0.02;  ///< dt = dt_factor sqrt(m_min / kN)
+  double skin = 0.025;                    ///< Verlet-list skin (length)
+  double dt_factor = 0.02;                ///< dt = dt_factor sqrt(m_min / kN)
   std::size_t record_every_steps = 2000;  ///< time-series row interval outside shear
   std::vector<Stage> stages;
 };
@@ -148,7 +148,8 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     k.mu = s.number("mu", k.mu, 0.0, 1e3);
     k.seed = std::uint64_t(s.integer("seed", (long long)(p.particles.seed + 1000 * index), 0,
                                      std::numeric_limits<long long>::max()));
-    k.max_steps = std::size_t(s.integer("max_steps", (long long)k.max_steps, 1, 1'000'000'000'000LL));
+    k.max_steps =
+        std::size_t(s.integer("max_steps", (long long)k.max_steps, 1, 1'000'000'000'000LL));
     st.spec = k;
   } else if (st.type == "compress") {
     CompressStage c;
@@ -162,7 +163,8 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     DilateStage d;
     if (s.has("alpha")) {
       if (s.get("alpha").is_string()) {
-        if (s.string_required("alpha", {"auto"}) != "auto") {}
+        if (s.string_required("alpha", {"auto"}) != "auto") {
+        }
       } else {
         d.alpha = s.number_required("alpha", 0.0, 10.0);
       }
@@ -183,7 +185,9 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     SaveStage v;
     v.file = s.string("file", v.file);
     if (v.file.empty() || v.file.find('/') != std::string::npos || v.file == "summary.json")
-      io::JsonObject::fail(s.path_of("file"), "must be a plain file name other than summary.json, got \"" + v.file + "\"");
+      io::JsonObject::fail(
+          s.path_of("file"),
+          "must be a plain file name other than summary.json, got \"" + v.file + "\"");
     st.spec = v;
   }
   s.finish();
@@ -207,21 +211,25 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
   } else if (parts.has("after")) {
     p.particles.after = parts.string_required("after");
     if (p.particles.after.empty() || p.particles.after.find('/') != std::string::npos)
-      io::JsonObject::fail(parts.path_of("after"), "must name a sibling run (no '/'), got \"" + p.particles.after + "\"");
+      io::JsonObject::fail(parts.path_of("after"),
+                           "must name a sibling run (no '/'), got \"" + p.particles.after + "\"");
     p.particles.from = out_dir.parent_path() / p.particles.after / "state.json";
   } else {
     const auto n = parts.integer("count", 0, 1, 100'000'000);
-    if (!parts.has("count")) io::JsonObject::fail(parts.path_of("count"), "is required (or give \"from\")");
+    if (!parts.has("count"))
+      io::JsonObject::fail(parts.path_of("count"), "is required (or give \"from\")");
     const auto side = (long long)std::llround(std::sqrt(double(n)));
     if (side * side != n)
-      io::JsonObject::fail(parts.path_of("count"), "must be a perfect square (square lattice), got " + std::to_string(n));
+      io::JsonObject::fail(parts.path_of("count"),
+                           "must be a perfect square (square lattice), got " + std::to_string(n));
     p.particles.count = std::size_t(n);
     p.particles.d_min = parts.number("diameter_min", p.particles.d_min, 0.0, HUGE_VAL, true);
     p.particles.d_max = parts.number("diameter_max", p.particles.d_max, 0.0, HUGE_VAL, true);
     if (p.particles.d_max < p.particles.d_min)
       io::JsonObject::fail(parts.path_of("diameter_max"), "must be >= diameter_min");
     p.particles.density = parts.number("density", p.particles.density, 0.0, HUGE_VAL, true);
-    p.particles.seed = std::uint64_t(parts.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+    p.particles.seed =
+        std::uint64_t(parts.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
   }
   parts.finish();
 
@@ -235,19 +243,21 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     p.model.mu = m.number("mu", p.model.mu, 0.0, 1e3);
     m.finish();
   }
-  const auto integ = root.string("integrator", "gear3", {"gear3", "velocity_verlet", "symplectic_euler"});
-  p.integrator = integ == "gear3" ? Integrator::gear3
+  const auto integ =
+      root.string("integrator", "gear3", {"gear3", "velocity_verlet", "symplectic_euler"});
+  p.integrator = integ == "gear3"             ? Integrator::gear3
                  : integ == "velocity_verlet" ? Integrator::velocity_verlet
                                               : Integrator::symplectic_euler;
   if (root.has("neighbour_search")) {
     auto ns = root.object("neighbour_search");
     p.search = ns.string("type", "verlet", {"verlet", "cell"}) == "verlet" ? SearchKind::verlet
-                                                                             : SearchKind::cell;
+                                                                           : SearchKind::cell;
     p.skin = ns.number("skin", p.skin, 0.0, HUGE_VAL, p.search == SearchKind::verlet);
     ns.finish();
   }
   p.dt_factor = root.number("dt_factor", p.dt_factor, 0.0, 1.0, true);
-  p.record_every_steps = std::size_t(root.integer("record_every_steps", (long long)p.record_every_steps, 1, 1'000'000'000));
+  p.record_every_steps = std::size_t(
+      root.integer("record_every_steps", (long long)p.record_every_steps, 1, 1'000'000'000));
 
   const auto& stages = root.array("stages");
   if (stages.empty()) io::JsonObject::fail("$.stages", "no stages");
@@ -262,15 +272,18 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     if (st.type == "lattice" && k != 0)
       io::JsonObject::fail(path + ".type", "a lattice (S0) can only be the first stage");
     if (st.type == "lattice" && p.particles.from)
-      io::JsonObject::fail(path + ".type", "the particles come from a state file: no lattice stage");
+      io::JsonObject::fail(path + ".type",
+                           "the particles come from a state file: no lattice stage");
   }
   if (!p.particles.from && p.stages.front().type != "lattice")
-    io::JsonObject::fail("$.stages[0].type", "without \"particles.from\" the first stage must be a lattice, got \"" +
-                                                 p.stages.front().type + "\"");
+    io::JsonObject::fail("$.stages[0].type",
+                         "without \"particles.from\" the first stage must be a lattice, got \"" +
+                             p.stages.front().type + "\"");
   return p;
 }
 
-inline Protocol read_protocol(const std::filesystem::path& path, const std::filesystem::path& out_dir = {}) {
+inline Protocol read_protocol(const std::filesystem::path& path,
+                              const std::filesystem::path& out_dir = {}) {
   std::ifstream in(path);
   if (!in) throw io::InputError(path.string(), "cannot open the protocol file");
   nlohmann::json j;

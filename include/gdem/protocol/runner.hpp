@@ -54,8 +54,10 @@ class Runner {
       const auto& stage = p_.stages[k];
       index_ = k;
       const auto t0 = std::chrono::steady_clock::now();
-      nlohmann::json entry = std::visit([&](const auto& spec) { return run_stage(stage, spec); }, stage.spec);
-      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      nlohmann::json entry =
+          std::visit([&](const auto& spec) { return run_stage(stage, spec); }, stage.spec);
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double steps = entry.value("steps", 0.0);
       entry["name"] = stage.name;
       entry["type"] = stage.type;
@@ -78,8 +80,10 @@ class Runner {
   using Sim = Simulation<Law, Step, Cell, Search>;
 
   Search make_search() const {
-    if constexpr (std::is_same_v<Search, search::VerletList>) return search::VerletList(p_.skin);
-    else return Search{};
+    if constexpr (std::is_same_v<Search, search::VerletList>)
+      return search::VerletList(p_.skin);
+    else
+      return Search{};
   }
   double dt() const {
     const double r_min = *std::min_element(st_.radius.begin(), st_.radius.end());
@@ -109,7 +113,8 @@ class Runner {
 
   template <class Law, class Cell>
   Sim<Law, Cell> build(const Law& law, Cell cell) const {
-    Sim<Law, Cell> sim(law, std::move(cell), make_search(), to_particles<Law::produces_torque>(st_), dt());
+    Sim<Law, Cell> sim(law, std::move(cell), make_search(), to_particles<Law::produces_torque>(st_),
+                       dt());
     load_springs(sim, st_);
     return sim;
   }
@@ -158,9 +163,14 @@ class Runner {
     st_.v.assign(st_.size(), Vec2::Zero());
     st_.omega.assign(st_.size(), 0.0);
     st_.h = sample.h;
-    return {{"steps", 0}, {"time", 0.0}, {"void_ratio", measure::void_ratio(st_.radius, st_.h.determinant())},
-            {"contacts", 0}, {"rattler_fraction", 1.0}, {"coordination", 0.0},
-            {"coordination_all", 0.0}, {"pressure", 0.0}};
+    return {{"steps", 0},
+            {"time", 0.0},
+            {"void_ratio", measure::void_ratio(st_.radius, st_.h.determinant())},
+            {"contacts", 0},
+            {"rattler_fraction", 1.0},
+            {"coordination", 0.0},
+            {"coordination_all", 0.0},
+            {"pressure", 0.0}};
   }
 
   // S1 / S4: agitation at constant volume until every disc has travelled K diameters.
@@ -182,8 +192,9 @@ class Runner {
       double done = 0.0;
       while (done < 1.0) {
         if (sim.steps() >= k.max_steps)
-          throw std::runtime_error("shake '" + stage.name + "': not done after max_steps = " +
-                                   std::to_string(k.max_steps) + " (raise it or lower 'diameters')");
+          throw std::runtime_error("shake '" + stage.name +
+                                   "': not done after max_steps = " + std::to_string(k.max_steps) +
+                                   " (raise it or lower 'diameters')");
         for (int n = 0; n < 100; ++n) {
           sim.step();
           for (std::size_t i = 0; i < p.size(); ++i) path[i] += p.v[i].norm() * sim.dt();
@@ -198,14 +209,16 @@ class Runner {
         }
         if (sim.steps() % p_.record_every_steps < 100) ts.add(row(sim, 0.0, area, p_.model.sigma0));
         char m[96];
-        std::snprintf(m, sizeof m, "min distance %.1f of %g diameters", done * k.diameters, k.diameters);
+        std::snprintf(m, sizeof m, "min distance %.1f of %g diameters", done * k.diameters,
+                      k.diameters);
         progress.update(std::min(done, 1.0), sim.steps(), m);
       }
       progress.finish();
       for (auto& v : p.v) v.setZero();
       if constexpr (std::decay_t<decltype(sim)>::rotating)
         std::fill(p.angular.omega.begin(), p.angular.omega.end(), 0.0);
-      else std::fill(st_.omega.begin(), st_.omega.end(), 0.0);
+      else
+        std::fill(st_.omega.begin(), st_.omega.end(), 0.0);
       sim.restart();
       out = finish(sim, ts, 0.0, area, p_.model.sigma0, stage.name);
       out["velocity_redraws"] = redraws;
@@ -222,24 +235,27 @@ class Runner {
       io::Progress progress(stage.name);
       const double area = sim.cell().area();
       std::size_t last_row = 0;
-      const auto st = prep::run_to_equilibrium(sim, c.rule, c.cell.damping_ratio, [&](const prep::EquilibriumStatus& s) {
-        if (s.steps - last_row >= p_.record_every_steps) {
-          ts.add(row(sim, 0.0, area, c.sigma0));
-          last_row = s.steps;
-        }
-        char m[160];
-        std::snprintf(m, sizeof m, "p/sigma0 %.5f  e %.4f  Ek %.1e  unbalanced %.1e", s.pressure / c.sigma0,
-                      s.void_ratio, s.kinetic, s.unbalanced);
-        progress.update(-1.0, s.steps, m);
-      });
+      const auto st = prep::run_to_equilibrium(
+          sim, c.rule, c.cell.damping_ratio, [&](const prep::EquilibriumStatus& s) {
+            if (s.steps - last_row >= p_.record_every_steps) {
+              ts.add(row(sim, 0.0, area, c.sigma0));
+              last_row = s.steps;
+            }
+            char m[160];
+            std::snprintf(m, sizeof m, "p/sigma0 %.5f  e %.4f  Ek %.1e  unbalanced %.1e",
+                          s.pressure / c.sigma0, s.void_ratio, s.kinetic, s.unbalanced);
+            progress.update(-1.0, s.steps, m);
+          });
       progress.finish();
       out = finish(sim, ts, 0.0, area, c.sigma0, stage.name);
       out["converged"] = st.converged;
-      out["equilibrium"] = {{"stress_error", st.stress_error}, {"unbalanced_force", st.unbalanced},
+      out["equilibrium"] = {{"stress_error", st.stress_error},
+                            {"unbalanced_force", st.unbalanced},
                             {"kinetic_energy", st.kinetic}};
       if (!st.converged) {
         converged_ = false;
-        std::fprintf(stderr, "gdem-run: warning: stage '%s' did not reach equilibrium in %zu steps\n",
+        std::fprintf(stderr,
+                     "gdem-run: warning: stage '%s' did not reach equilibrium in %zu steps\n",
                      stage.name.c_str(), st.steps);
       }
     });
@@ -268,7 +284,8 @@ class Runner {
     st_.h_dot.setZero();
     st_.springs.clear();
     const auto sim = build(contact::LinearFrictionless{}, cell::Fixed(st_.h));
-    nlohmann::json e = summary_measures(sample(sim, 0, st_.time, 0.0, st_.h.determinant(), p_.model.sigma0));
+    nlohmann::json e =
+        summary_measures(sample(sim, 0, st_.time, 0.0, st_.h.determinant(), p_.model.sigma0));
     e["steps"] = 0;
     e["time"] = 0.0;
     e["alpha"] = alpha;
@@ -279,14 +296,17 @@ class Runner {
   // stress-controlled; gamma_dot from the inertial number.
   nlohmann::json run_stage(const Stage& stage, const ShearStage& h) {
     nlohmann::json out;
-    const double gamma_dot = measure::shear_rate_for(h.inertial_number, mean_diameter(), st_.density, h.sigma_n);
+    const double gamma_dot =
+        measure::shear_rate_for(h.inertial_number, mean_diameter(), st_.density, h.sigma_n);
     with_law(h.mu, h.zeta, [&](const auto& law) {
       st_.h_dot.setZero();
-      auto sim = build(law, controlled(cell::Control::simple_shear(gamma_dot, h.sigma_n, 1.0), h.cell));
+      auto sim =
+          build(law, controlled(cell::Control::simple_shear(gamma_dot, h.sigma_n, 1.0), h.cell));
       TimeSeries ts;
       io::Progress progress(stage.name);
       const double area = sim.cell().area();
-      const auto per_row = std::max<std::size_t>(1, std::size_t(std::ceil(h.record_every / (gamma_dot * sim.dt()))));
+      const auto per_row =
+          std::max<std::size_t>(1, std::size_t(std::ceil(h.record_every / (gamma_dot * sim.dt()))));
       auto gamma = [&] { return sim.cell().accumulated_strain()(0, 1); };
       double peak = -1e300, gamma_peak = 0.0;
       ts.add(row(sim, 0.0, area, h.sigma_n));
@@ -305,7 +325,8 @@ class Runner {
           gamma_peak = r.gamma;
         }
         char m[128];
-        std::snprintf(m, sizeof m, "gamma %.4f  tau/sigma_n %.4f  eps_v %.5f", r.gamma, r.tau_over_sigma_n, r.eps_v);
+        std::snprintf(m, sizeof m, "gamma %.4f  tau/sigma_n %.4f  eps_v %.5f", r.gamma,
+                      r.tau_over_sigma_n, r.eps_v);
         progress.update(std::min(1.0, r.gamma / h.gamma_max), sim.steps(), m);
       }
       progress.finish();
@@ -336,8 +357,8 @@ class Runner {
 };
 
 /// Runs `p` with the integrator and neighbour search it names.
-inline nlohmann::json run_protocol(const Protocol& p, State initial, const std::filesystem::path& out,
-                                   bool& converged) {
+inline nlohmann::json run_protocol(const Protocol& p, State initial,
+                                   const std::filesystem::path& out, bool& converged) {
   auto go = [&](auto step, auto search) {
     Runner<decltype(step), decltype(search)> r(p, out);
     auto s = r.run(std::move(initial));
@@ -349,9 +370,12 @@ inline nlohmann::json run_protocol(const Protocol& p, State initial, const std::
     return go(step, search::CellList{});
   };
   switch (p.integrator) {
-    case Integrator::gear3: return with_search(integrate::Gear3{});
-    case Integrator::velocity_verlet: return with_search(integrate::VelocityVerlet{});
-    default: return with_search(integrate::SymplecticEuler{});
+    case Integrator::gear3:
+      return with_search(integrate::Gear3{});
+    case Integrator::velocity_verlet:
+      return with_search(integrate::VelocityVerlet{});
+    default:
+      return with_search(integrate::SymplecticEuler{});
   }
 }
 

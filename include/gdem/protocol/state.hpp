@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <utility>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "gdem/cell/controlled.hpp"
@@ -61,13 +61,16 @@ void capture(const Sim& sim, State& st) {
     if constexpr (Sim::rotating) st.omega[i] = p.angular.omega[i];
   }
   st.h = sim.cell().h();
-  if constexpr (Sim::CellType::deforming) st.h_dot = sim.cell().h_dot();
-  else st.h_dot = Mat2::Zero();
+  if constexpr (Sim::CellType::deforming)
+    st.h_dot = sim.cell().h_dot();
+  else
+    st.h_dot = Mat2::Zero();
   st.springs.clear();
   if constexpr (std::is_same_v<typename Sim::History, contact::CoulombSpring::History>) {
     const auto& pairs = sim.pairs();
     for (std::size_t k = 0; k < pairs.size(); ++k)
-      if (sim.history()[k].u != 0.0) st.springs.push_back({pairs.i[k], pairs.j[k], sim.history()[k].u});
+      if (sim.history()[k].u != 0.0)
+        st.springs.push_back({pairs.i[k], pairs.j[k], sim.history()[k].u});
   }
 }
 
@@ -78,10 +81,11 @@ void load_springs(Sim& sim, const State& st) {
     if (st.springs.empty()) return;
     sim.assign_history([&](std::uint32_t i, std::uint32_t j) {
       // springs are sorted by (i, j): binary search
-      auto it = std::lower_bound(st.springs.begin(), st.springs.end(), std::pair{i, j},
-                                 [](const Spring& a, const std::pair<std::uint32_t, std::uint32_t>& b) {
-                                   return a.i < b.first || (a.i == b.first && a.j < b.second);
-                                 });
+      auto it =
+          std::lower_bound(st.springs.begin(), st.springs.end(), std::pair{i, j},
+                           [](const Spring& a, const std::pair<std::uint32_t, std::uint32_t>& b) {
+                             return a.i < b.first || (a.i == b.first && a.j < b.second);
+                           });
       contact::CoulombSpring::History h{};
       if (it != st.springs.end() && it->i == i && it->j == j) h.u = it->u;
       return h;

@@ -16,8 +16,8 @@
 namespace gdem::protocol {
 
 inline nlohmann::json mat_json(const Mat2& m) {
-  return nlohmann::json::array({nlohmann::json::array({m(0, 0), m(0, 1)}),
-                                nlohmann::json::array({m(1, 0), m(1, 1)})});
+  return nlohmann::json::array(
+      {nlohmann::json::array({m(0, 0), m(0, 1)}), nlohmann::json::array({m(1, 0), m(1, 1)})});
 }
 
 /// {"format": "gdem-state", "version": 1, "density", "time", "h": [[hxx, hxy], [hyx, hyy]],
@@ -35,8 +35,14 @@ inline nlohmann::json to_json(const State& st) {
   d["omega"] = st.omega;
   nlohmann::json sp = nlohmann::json::array();
   for (const auto& k : st.springs) sp.push_back({k.i, k.j, k.u});
-  return {{"format", "gdem-state"}, {"version", 1}, {"density", st.density}, {"time", st.time},
-          {"h", mat_json(st.h)}, {"h_dot", mat_json(st.h_dot)}, {"discs", d}, {"springs", sp}};
+  return {{"format", "gdem-state"},
+          {"version", 1},
+          {"density", st.density},
+          {"time", st.time},
+          {"h", mat_json(st.h)},
+          {"h_dot", mat_json(st.h_dot)},
+          {"discs", d},
+          {"springs", sp}};
 }
 
 inline void write_state(const std::filesystem::path& path, const State& st) {
@@ -45,13 +51,15 @@ inline void write_state(const std::filesystem::path& path, const State& st) {
 
 namespace detail {
 inline double finite(const nlohmann::json& v, const std::string& path) {
-  if (!v.is_number()) io::JsonObject::fail(path, "expected a number, got " + io::JsonObject::shown(v));
+  if (!v.is_number())
+    io::JsonObject::fail(path, "expected a number, got " + io::JsonObject::shown(v));
   const double x = v.get<double>();
   if (!std::isfinite(x)) io::JsonObject::fail(path, "must be finite");
   return x;
 }
 inline Vec2 pair_of(const nlohmann::json& v, const std::string& path) {
-  if (!v.is_array() || v.size() != 2) io::JsonObject::fail(path, "expected [x, y], got " + io::JsonObject::shown(v));
+  if (!v.is_array() || v.size() != 2)
+    io::JsonObject::fail(path, "expected [x, y], got " + io::JsonObject::shown(v));
   return {finite(v[0], path + "[0]"), finite(v[1], path + "[1]")};
 }
 inline Mat2 mat_of(const nlohmann::json& v, const std::string& path) {
@@ -89,7 +97,8 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
   for (std::size_t i = 0; i < n; ++i) {
     const std::string k = "[" + std::to_string(i) + "]";
     const double ri = detail::finite(r[i], d.path_of("radius") + k);
-    if (!(ri > 0.0)) io::JsonObject::fail(d.path_of("radius") + k, "radius must be positive, got " + r[i].dump());
+    if (!(ri > 0.0))
+      io::JsonObject::fail(d.path_of("radius") + k, "radius must be positive, got " + r[i].dump());
     st.radius.push_back(ri);
     st.s.push_back(detail::pair_of(s[i], d.path_of("s") + k));
     st.v.push_back(detail::pair_of(v[i], d.path_of("v") + k));
@@ -105,8 +114,9 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
     const auto i = e[0].get<std::uint64_t>(), jj = e[1].get<std::uint64_t>();
     if (!(i < jj && jj < n)) io::JsonObject::fail(p, "needs i < j < number of discs");
     const Spring spring{std::uint32_t(i), std::uint32_t(jj), detail::finite(e[2], p + "[2]")};
-    if (!st.springs.empty() && !(st.springs.back().i < spring.i ||
-                                 (st.springs.back().i == spring.i && st.springs.back().j < spring.j)))
+    if (!st.springs.empty() &&
+        !(st.springs.back().i < spring.i ||
+          (st.springs.back().i == spring.i && st.springs.back().j < spring.j)))
       io::JsonObject::fail(p, "springs must be sorted by (i, j) without repeats");
     st.springs.push_back(spring);
   }

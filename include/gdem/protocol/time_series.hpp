@@ -59,11 +59,11 @@ class TimeSeries {
  public:
   void add(const Row& r) {
     char buf[512];
-    std::snprintf(buf, sizeof buf,
-                  "%zu,%.10g,%.8g,%.10g,%.10g,%.10g,%.10g,%.8g,%.10g,%.8g,%zu,%.6g,%.6g,%.6g,%.6g,%.6g\n",
-                  r.step, r.time, r.gamma, r.sxx, r.syy, r.sxy, r.pressure, r.tau_over_sigma_n,
-                  r.void_ratio, r.eps_v, r.contacts, r.z, r.z_star, r.rattler_fraction,
-                  r.kinetic_energy, r.unbalanced);
+    std::snprintf(
+        buf, sizeof buf,
+        "%zu,%.10g,%.8g,%.10g,%.10g,%.10g,%.10g,%.8g,%.10g,%.8g,%zu,%.6g,%.6g,%.6g,%.6g,%.6g\n",
+        r.step, r.time, r.gamma, r.sxx, r.syy, r.sxy, r.pressure, r.tau_over_sigma_n, r.void_ratio,
+        r.eps_v, r.contacts, r.z, r.z_star, r.rattler_fraction, r.kinetic_energy, r.unbalanced);
     body_ += buf;
     last_ = r;
     ++rows_;
@@ -86,10 +86,14 @@ class TimeSeries {
 
 /// The measures every stage summary reports, from its last row.
 inline nlohmann::json summary_measures(const Row& r) {
-  return {{"void_ratio", r.void_ratio},       {"contacts", r.contacts},
-          {"rattler_fraction", r.rattler_fraction}, {"coordination", r.z_star},
-          {"coordination_all", r.z},          {"pressure", r.pressure},
-          {"kinetic_energy", r.kinetic_energy}, {"unbalanced_force", r.unbalanced}};
+  return {{"void_ratio", r.void_ratio},
+          {"contacts", r.contacts},
+          {"rattler_fraction", r.rattler_fraction},
+          {"coordination", r.z_star},
+          {"coordination_all", r.z},
+          {"pressure", r.pressure},
+          {"kinetic_energy", r.kinetic_energy},
+          {"unbalanced_force", r.unbalanced}};
 }
 
 }  // namespace gdem::protocol
