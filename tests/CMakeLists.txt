@@ -37,3 +37,9 @@ target_link_libraries(gdem_headers_alone PRIVATE gdem::gdem)
 gdem_warnings(gdem_headers_alone)
 add_test(NAME headers_compile_alone
          COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target gdem_headers_alone)
+
+# The study's qualitative laws on quick samples (a few minutes on two cores).
+add_test(NAME study_quick_subset
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/study/run_subset.sh $<TARGET_FILE:gdem-run>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/study-out)
+set_tests_properties(study_quick_subset PROPERTIES TIMEOUT 3000 LABELS study)

@@ -72,6 +72,9 @@ struct DilateStage {
   double margin = 1e-9;         ///< relative margin added to the automatic alpha
 };
 struct ShearStage {
+  /// A light cell: the drag of its damping, which biases sigma_yy while the sample dilates,
+  /// grows with sqrt(M); ten disc masses keep it below 1 % at I = 1e-3 at any N.
+  ShearStage() { cell.mass = 10.0; }
   double inertial_number = 5e-4;
   double gamma_max = 0.4;
   double sigma_n = 1.0;
@@ -103,8 +106,7 @@ struct Protocol {
 
 namespace detail {
 
-inline CellSettings cell_settings(io::JsonObject& s) {
-  CellSettings c;
+inline CellSettings cell_settings(io::JsonObject& s, CellSettings c) {
   if (!s.has("cell")) return c;
   auto o = s.object("cell");
   c.mass = o.number("mass", c.mass, 0.0, HUGE_VAL);
@@ -156,7 +158,7 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     c.sigma0 = s.number("sigma0", p.model.sigma0, 0.0, HUGE_VAL, true);
     c.mu = s.number("mu", mu_default, 0.0, 1e3);
     c.zeta = s.number("zeta", p.model.zeta, 0.0, 0.999999);
-    c.cell = cell_settings(s);
+    c.cell = cell_settings(s, c.cell);
     c.rule = rule(s);
     st.spec = c;
   } else if (st.type == "dilate") {
@@ -178,7 +180,7 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     h.sigma_n = s.number("sigma_n", p.model.sigma0, 0.0, HUGE_VAL, true);
     h.mu = s.number("mu", mu_default, 0.0, 1e3);
     h.zeta = s.number("zeta", p.model.zeta, 0.0, 0.999999);
-    h.cell = cell_settings(s);
+    h.cell = cell_settings(s, h.cell);
     h.record_every = s.number("record_every", h.record_every, 0.0, 100.0, true);
     st.spec = h;
   } else {

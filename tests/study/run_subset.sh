@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# CI check of the study's qualitative laws on quick (1024-disc) samples: prepares
+# and B-1 from examples/paper/quick, shears A-1 and B-1 briefly (tests/study), and asserts
+#   frictionless Z* near 4; A looser than B at mu = 1; B dilates while A contracts.
+#   run_subset.sh GDEM_RUN REPO_ROOT OUT_DIR
+set -euo pipefail
+bin=$1 root=$2 out=$3
+quick="$root/examples/paper/quick"
+rm -rf "$out" && mkdir -p "$out"
+run() { "$bin" "$1" --out "$out/$2" 2> "$out/$2.log" || { echo "$2 failed:"; tail -5 "$out/$2.log"; exit 1; }; }
+run "$quick/prep-A-0.json" prep-A-0
+run "$quick/prep-A-1.json" prep-A-1 &
+run "$quick/prep-B-1.json" prep-B-1 &
+wait
+run "$root/tests/study/shear-short-A-1.json" shear-short-A-1 &
+run "$root/tests/study/shear-short-B-1.json" shear-short-B-1 &
+wait
+exec python3 "$root/tests/study/check_laws.py" "$out"
