@@ -43,3 +43,8 @@ add_test(NAME study_quick_subset
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/study/run_subset.sh $<TARGET_FILE:gdem-run>
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/study-out)
 set_tests_properties(study_quick_subset PROPERTIES TIMEOUT 3000 LABELS study)
+
+# gdem-run's handling of bad input: exit status 2, the JSON path and value, nothing written.
+add_test(NAME cli_bad_input
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_input.sh $<TARGET_FILE:gdem-run>
+                 ${CMAKE_CURRENT_BINARY_DIR}/cli-work)

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# gdem-run refuses bad protocols with exit status 2, a message naming the JSON path and
+# value, and writes nothing.   bad_input.sh GDEM_RUN WORK_DIR
+set -uo pipefail
+bin=$1 work=$2
+rm -rf "$work" && mkdir -p "$work"
+fail=0
+check() {  # check NAME JSON EXPECTED_TEXT
+  printf '%s\n' "$2" > "$work/$1.json"
+  "$bin" "$work/$1.json" --out "$work/out-$1" 2> "$work/$1.err"
+  rc=$?
+  if [ $rc -ne 2 ]; then echo "FAIL $1: exit $rc, expected 2"; fail=1; fi
+  if ! grep -qF -- "$3" "$work/$1.err"; then echo "FAIL $1: message lacks '$3':"; cat "$work/$1.err"; fail=1; fi
+  if [ -e "$work/out-$1" ]; then echo "FAIL $1: the output directory was created"; fail=1; fi
+  [ $fail -eq 0 ] && echo "ok   $1: $(cat "$work/$1.err")"
+}
+ok='"particles": {"count": 16}'
+check negative_mu "{$ok, \"stages\": [{\"type\": \"lattice\"}, {\"type\": \"compress\", \"mu\": -0.5}]}" '$.stages[1].mu: must be >= 0, got -0.5'
+check unknown_key "{$ok, \"stages\": [{\"type\": \"lattice\", \"eo\": 1}]}" '$.stages[0].eo: unknown key'
+check bad_kappa "{$ok, \"model\": {\"kappa\": -1}, \"stages\": [{\"type\": \"lattice\"}]}" '$.model.kappa: must be > 0, got -1'
+check not_json "{$ok, \"stages\": [" 'not valid JSON'
+check missing_state '{"particles": {"from": "nowhere.json"}, "stages": [{"type": "compress"}]}' 'cannot open the state file'
+check radius "{\"particles\": {\"count\": 16, \"diameter_min\": 0}, \"stages\": [{\"type\": \"lattice\"}]}" '$.particles.diameter_min: must be > 0, got 0'
+exit $fail
