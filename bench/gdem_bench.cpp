@@ -1,0 +1,170 @@
+// gdem-bench: whole-run timing of one configuration on a saved state; prints one JSON line.
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "gdem/catalogue.hpp"
+#include "gdem/measure/coordination.hpp"
+#include "gdem/measure/inertial_number.hpp"
+#include "gdem/measure/void_ratio.hpp"
+#include "gdem/protocol/state.hpp"
+#include "gdem/protocol/state_file.hpp"
+
+using namespace gdem;
+
+namespace {
+
+struct Options {
+  std::string state;
+  int tile = 1;
+  std::string law = "frictional", integrator = "velocity_verlet", search = "verlet",
+              cell = "fixed";
+  long steps = 2000;
+  int threads = 1;
+  double mu = 0.5, kappa = 1e4, zeta = 0.7, dt_factor = 0.02, skin = 0.05, inertial = 5e-4;
+};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::fprintf(stderr,
+               "%s\nusage: gdem-bench --state FILE [--tile K] [--law frictional|frictionless]\n"
+               "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
+               "  [--cell fixed|shear] [--steps S] [--threads 1] [--mu MU] [--kappa K] [--zeta Z]\n"
+               "  [--dt-factor F] [--skin D] [--inertial-number I]\n"
+               "Runs S steps from the state (tiled K x K: N K^2 discs, the same packing) and prints\n"
+               "{particle_steps_per_second, steps, wall_seconds, contacts, peak_rss_mb, ...}.\n",
+               why.c_str());
+  std::exit(2);
+}
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int k = 1; k < argc; ++k) {
+    const std::string a = argv[k];
+    if (a == "-h" || a == "--help") usage("gdem-bench");
+    if (k + 1 >= argc) usage("missing value after " + a);
+    const std::string v = argv[++k];
+    auto num = [&] {
+      char* end = nullptr;
+      const double x = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end) usage("not a number: " + a + " " + v);
+      return x;
+    };
+    if (a == "--state") o.state = v;
+    else if (a == "--tile") o.tile = int(num());
+    else if (a == "--law") o.law = v;
+    else if (a == "--integrator") o.integrator = v;
+    else if (a == "--search") o.search = v;
+    else if (a == "--cell") o.cell = v;
+    else if (a == "--steps") o.steps = long(num());
+    else if (a == "--threads") o.threads = int(num());
+    else if (a == "--mu") o.mu = num();
+    else if (a == "--kappa") o.kappa = num();
+    else if (a == "--zeta") o.zeta = num();
+    else if (a == "--dt-factor") o.dt_factor = num();
+    else if (a == "--skin") o.skin = num();
+    else if (a == "--inertial-number") o.inertial = num();
+    else usage("unknown option " + a);
+  }
+  if (o.state.empty()) usage("--state is required");
+  if (o.tile < 1 || o.steps < 1) usage("--tile and --steps must be positive");
+  if (o.threads != 1) usage("--threads: only 1 thread is implemented so far");
+  if (o.law != "frictional" && o.law != "frictionless") usage("bad --law " + o.law);
+  if (o.cell != "fixed" && o.cell != "shear") usage("bad --cell " + o.cell);
+  if (o.search != "verlet" && o.search != "cell") usage("bad --search " + o.search);
+  return o;
+}
+
+// The state repeated K x K times: an exact periodic copy (same contacts per disc).
+protocol::State tiled(const protocol::State& s, int k) {
+  if (k == 1) return s;
+  protocol::State t;
+  t.density = s.density;
+  t.h = s.h * double(k);
+  for (int a = 0; a < k; ++a)
+    for (int b = 0; b < k; ++b)
+      for (std::size_t i = 0; i < s.size(); ++i) {
+        t.radius.push_back(s.radius[i]);
+        t.s.push_back((s.s[i] + Vec2(a, b)) / double(k));
+        t.v.push_back(s.v[i]);
+        t.omega.push_back(s.omega[i]);
+      }
+  return t;
+}
+
+double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;
+}
+
+template <class Law, class Step, class Cell, class Search>
+nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Search search) {
+  typename Law::Params prm;
+  prm.normal.kn = o.kappa;
+  prm.normal.zeta = o.zeta;
+  if constexpr (Law::produces_torque) prm.tangential.mu = o.mu;
+  double r_min = 1e300;
+  for (double r : st.radius) r_min = std::min(r_min, r);
+  const double dt = o.dt_factor * std::sqrt(st.density * pi * r_min * r_min / o.kappa);
+  Simulation<Law, Step, Cell, Search> sim(Law(prm), std::move(cell), std::move(search),
+                                          protocol::to_particles<Law::produces_torque>(st), dt);
+  sim.run(std::size_t(std::min<long>(o.steps / 10 + 1, 200)));  // warm up
+  const auto t0 = std::chrono::steady_clock::now();
+  sim.run(std::size_t(o.steps));
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto c = measure::coordination(sim);
+  return {{"particle_steps_per_second", double(o.steps) * double(st.size()) / wall},
+          {"steps", o.steps},
+          {"wall_seconds", wall},
+          {"contacts", c.contacts},
+          {"particles", st.size()},
+          {"peak_rss_mb", peak_rss_mb()},
+          {"law", o.law},
+          {"integrator", o.integrator},
+          {"search", o.search},
+          {"cell", o.cell},
+          {"threads", o.threads}};
+}
+
+template <class Law, class Step>
+nlohmann::json with_cell(const Options& o, const protocol::State& st) {
+  auto go = [&](auto cell) {
+    if (o.search == "verlet")
+      return bench<Law, Step>(o, st, std::move(cell), search::VerletList(o.skin));
+    return bench<Law, Step>(o, st, std::move(cell), search::CellList{});
+  };
+  if (o.cell == "fixed") return go(cell::Fixed(st.h));
+  double mass = 0.0;
+  for (double r : st.radius) mass += st.density * pi * r * r;
+  const double d = measure::mean_diameter(st.radius);
+  const double gamma_dot = measure::shear_rate_for(o.inertial, d, st.density, 1.0);
+  return go(cell::Controlled(st.h, cell::Control::simple_shear(gamma_dot, 1.0, 10.0 * mass / double(st.size()))));
+}
+
+template <class Law>
+nlohmann::json with_stepper(const Options& o, const protocol::State& st) {
+  if (o.integrator == "gear3") return with_cell<Law, integrate::Gear3>(o, st);
+  if (o.integrator == "velocity_verlet") return with_cell<Law, integrate::VelocityVerlet>(o, st);
+  if (o.integrator == "symplectic_euler") return with_cell<Law, integrate::SymplecticEuler>(o, st);
+  usage("bad --integrator " + o.integrator);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options o = parse(argc, argv);
+  try {
+    const auto st = tiled(protocol::read_state(o.state), o.tile);
+    const auto out = o.law == "frictional" ? with_stepper<contact::LinearFrictional>(o, st)
+                                           : with_stepper<contact::LinearFrictionless>(o, st);
+    std::printf("%s\n", out.dump().c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "gdem-bench: error: %s\n", e.what());
+    return 1;
+  }
+}
