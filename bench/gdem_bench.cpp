@@ -22,22 +22,22 @@ namespace {
 struct Options {
   std::string state;
   int tile = 1;
-  std::string law = "frictional", integrator = "velocity_verlet", search = "verlet",
-              cell = "fixed";
+  std::string law = "frictional", integrator = "velocity_verlet", search = "verlet", cell = "fixed";
   long steps = 2000;
   int threads = 1;
   double mu = 0.5, kappa = 1e4, zeta = 0.7, dt_factor = 0.02, skin = 0.05, inertial = 5e-4;
 };
 
 [[noreturn]] void usage(const std::string& why) {
-  std::fprintf(stderr,
-               "%s\nusage: gdem-bench --state FILE [--tile K] [--law frictional|frictionless]\n"
-               "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
-               "  [--cell fixed|shear] [--steps S] [--threads 1] [--mu MU] [--kappa K] [--zeta Z]\n"
-               "  [--dt-factor F] [--skin D] [--inertial-number I]\n"
-               "Runs S steps from the state (tiled K x K: N K^2 discs, the same packing) and prints\n"
-               "{particle_steps_per_second, steps, wall_seconds, contacts, peak_rss_mb, ...}.\n",
-               why.c_str());
+  std::fprintf(
+      stderr,
+      "%s\nusage: gdem-bench --state FILE [--tile K] [--law frictional|frictionless]\n"
+      "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
+      "  [--cell fixed|shear] [--steps S] [--threads 1] [--mu MU] [--kappa K] [--zeta Z]\n"
+      "  [--dt-factor F] [--skin D] [--inertial-number I]\n"
+      "Runs S steps from the state (tiled K x K: N K^2 discs, the same packing) and prints\n"
+      "{particle_steps_per_second, steps, wall_seconds, contacts, peak_rss_mb, ...}.\n",
+      why.c_str());
   std::exit(2);
 }
 
@@ -54,21 +54,36 @@ Options parse(int argc, char** argv) {
       if (end == v.c_str() || *end) usage("not a number: " + a + " " + v);
       return x;
     };
-    if (a == "--state") o.state = v;
-    else if (a == "--tile") o.tile = int(num());
-    else if (a == "--law") o.law = v;
-    else if (a == "--integrator") o.integrator = v;
-    else if (a == "--search") o.search = v;
-    else if (a == "--cell") o.cell = v;
-    else if (a == "--steps") o.steps = long(num());
-    else if (a == "--threads") o.threads = int(num());
-    else if (a == "--mu") o.mu = num();
-    else if (a == "--kappa") o.kappa = num();
-    else if (a == "--zeta") o.zeta = num();
-    else if (a == "--dt-factor") o.dt_factor = num();
-    else if (a == "--skin") o.skin = num();
-    else if (a == "--inertial-number") o.inertial = num();
-    else usage("unknown option " + a);
+    if (a == "--state")
+      o.state = v;
+    else if (a == "--tile")
+      o.tile = int(num());
+    else if (a == "--law")
+      o.law = v;
+    else if (a == "--integrator")
+      o.integrator = v;
+    else if (a == "--search")
+      o.search = v;
+    else if (a == "--cell")
+      o.cell = v;
+    else if (a == "--steps")
+      o.steps = long(num());
+    else if (a == "--threads")
+      o.threads = int(num());
+    else if (a == "--mu")
+      o.mu = num();
+    else if (a == "--kappa")
+      o.kappa = num();
+    else if (a == "--zeta")
+      o.zeta = num();
+    else if (a == "--dt-factor")
+      o.dt_factor = num();
+    else if (a == "--skin")
+      o.skin = num();
+    else if (a == "--inertial-number")
+      o.inertial = num();
+    else
+      usage("unknown option " + a);
   }
   if (o.state.empty()) usage("--state is required");
   if (o.tile < 1 || o.steps < 1) usage("--tile and --steps must be positive");
@@ -143,7 +158,8 @@ nlohmann::json with_cell(const Options& o, const protocol::State& st) {
   for (double r : st.radius) mass += st.density * pi * r * r;
   const double d = measure::mean_diameter(st.radius);
   const double gamma_dot = measure::shear_rate_for(o.inertial, d, st.density, 1.0);
-  return go(cell::Controlled(st.h, cell::Control::simple_shear(gamma_dot, 1.0, 10.0 * mass / double(st.size()))));
+  return go(cell::Controlled(
+      st.h, cell::Control::simple_shear(gamma_dot, 1.0, 10.0 * mass / double(st.size()))));
 }
 
 template <class Law>

@@ -59,48 +59,9 @@ BOOST_AUTO_TEST_CASE(every_search_finds_the_brute_force_contacts_in_skewed_cells
   }
 }
 
-BOOST_AUTO_TEST_CASE(verlet_list_never_misses_a_contact_while_the_cell_shears) {
-  // A sheared, agitated gas: at every step the list's touching pairs are the brute-force
-  // contacts of the current positions, and the list is rebuilt only now and then.
-  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Controlled,
-                         search::VerletList>;
-  auto p = test::random_discs<false>(400, 0.1, 0.25, 5, 2.0);
-  const double side = test::side_for_void_ratio(p, 0.4);
-  cell::Control shear;
-  shear.velocity_gradient(0, 1) = 3.0;   // fast shear: several remaps in the run
-  shear.velocity_gradient(1, 1) = -0.2;  // and a slow compression
-  Sim sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear),
-          search::VerletList(0.05), std::move(p), 2e-4);
-  std::size_t checked = 0;
-  for (int n = 0; n < 1500; ++n) {
-    sim.step();
-    auto s = sim.particles().s;
-    for (auto& x : s) x = Vec2(wrap_unit(x.x()), wrap_unit(x.y()));
-    PairList brute;
-    search::BruteForce{}.build(s, sim.particles().radius, sim.cell().h(), brute);
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> want, got;
-    for (std::size_t k = 0; k < brute.size(); ++k) want.emplace_back(brute.i[k], brute.j[k]);
-    for (const auto& [i, j, sx, sy] :
-         touching(sim.pairs(), sim.particles().s, sim.particles().radius, sim.cell().h())) {
-      (void)sx;
-      (void)sy;
-      got.emplace_back(i, j);
-    }
-    BOOST_TEST((got == want), "step " << n);
-    checked += want.size();
-  }
-  BOOST_TEST(checked > 1500u * 100u);
-  BOOST_TEST(sim.cell().accumulated_strain()(0, 1) > 0.5);
-  BOOST_TEST(sim.search().builds() < 1500u / 4u);
-  BOOST_TEST(sim.search().builds() > 5u);
-}
-
-BOOST_AUTO_TEST_CASE(verlet_list_refuses_a_zero_skin) {
-  BOOST_CHECK_THROW(search::VerletList(0.0), std::invalid_argument);
-}
-
 namespace {
-// Every search's contacts at the current state of `sim` against brute force.
+// Whether the touching pairs of `sim`'s list are exactly the brute-force contacts of its
+// current positions.
 template <class Sim>
 bool list_has_every_contact(const Sim& sim) {
   auto s = sim.particles().s;
@@ -115,6 +76,36 @@ bool list_has_every_contact(const Sim& sim) {
   return got == want;
 }
 }  // namespace
+
+BOOST_AUTO_TEST_CASE(verlet_list_never_misses_a_contact_while_the_cell_shears) {
+  // A sheared, agitated gas: at every step the list's touching pairs are the brute-force
+  // contacts of the current positions, and the list is rebuilt only now and then.
+  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Controlled,
+                         search::VerletList>;
+  auto p = test::random_discs<false>(400, 0.1, 0.25, 5, 2.0);
+  const double side = test::side_for_void_ratio(p, 0.4);
+  cell::Control shear;
+  shear.velocity_gradient(0, 1) = 3.0;   // fast shear: several remaps in the run
+  shear.velocity_gradient(1, 1) = -0.2;  // and a slow compression
+  Sim sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear),
+          search::VerletList(0.05), std::move(p), 2e-4);
+  std::size_t contacts = 0;
+  int bad = 0;
+  for (int n = 0; n < 1500; ++n) {
+    sim.step();
+    bad += !list_has_every_contact(sim);
+    contacts += sim.pairs().size();
+  }
+  BOOST_TEST(bad == 0);
+  BOOST_TEST(contacts > 1500u * 100u);
+  BOOST_TEST(sim.cell().accumulated_strain()(0, 1) > 0.5);
+  BOOST_TEST(sim.search().builds() < 1500u / 4u);
+  BOOST_TEST(sim.search().builds() > 5u);
+}
+
+BOOST_AUTO_TEST_CASE(verlet_list_refuses_a_zero_skin) {
+  BOOST_CHECK_THROW(search::VerletList(0.0), std::invalid_argument);
+}
 
 BOOST_AUTO_TEST_CASE(verlet_list_follows_a_purely_affine_shear) {
   // Discs too heavy to move: only the cell's deformation brings pairs together, which the

@@ -1,6 +1,7 @@
 // Strict reading of JSON input: every key known, every value checked, errors name the path.
 #pragma once
 
+#include <fstream>
 #include <limits>
 #include <set>
 #include <sstream>
@@ -123,5 +124,16 @@ class JsonObject {
   std::string path_;
   std::set<std::string> used_;
 };
+
+/// Parses a JSON file; a missing or malformed file is an InputError naming the file.
+inline nlohmann::json read_json_file(const std::string& path, const std::string& what) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "cannot open the " + what);
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, std::string("not valid JSON: ") + e.what());
+  }
+}
 
 }  // namespace gdem::io

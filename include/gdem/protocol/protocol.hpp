@@ -286,14 +286,7 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
 
 inline Protocol read_protocol(const std::filesystem::path& path,
                               const std::filesystem::path& out_dir = {}) {
-  std::ifstream in(path);
-  if (!in) throw io::InputError(path.string(), "cannot open the protocol file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw io::InputError(path.string(), std::string("not valid JSON: ") + e.what());
-  }
+  const auto j = io::read_json_file(path.string(), "protocol file");
   return parse_protocol(j, path.parent_path(), out_dir);
 }
 

@@ -125,14 +125,7 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
 }
 
 inline State read_state(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw io::InputError(path.string(), "cannot open the state file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw io::InputError(path.string(), std::string("not valid JSON: ") + e.what());
-  }
+  const auto j = io::read_json_file(path.string(), "state file");
   return state_from_json(j, path.string() + ":$");
 }
 
