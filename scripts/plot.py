@@ -16,14 +16,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def summaries(dirs):
+def summaries(d):
     runs = {}
-    for d in dirs:
-        for name in sorted(os.listdir(d)):
-            path = os.path.join(d, name, "summary.json")
-            if os.path.exists(path):
-                with open(path) as f:
-                    runs[name] = (os.path.join(d, name), json.load(f))
+    for name in sorted(os.listdir(d)):
+        path = os.path.join(d, name, "summary.json")
+        if os.path.exists(path):
+            with open(path) as f:
+                s = json.load(f)
+            if "final_state" in s:  # complete runs only
+                runs[name] = (os.path.join(d, name), s)
     return runs
 
 
@@ -40,34 +41,38 @@ def main():
     ap.add_argument("--out")
     a = ap.parse_args()
     out = a.out or a.dirs[0]
-    runs = summaries(a.dirs)
-    preps = {n: r for n, r in runs.items() if re.match(r"prep-[AB]-", n)}
-    shears = {n: r for n, r in runs.items() if n.startswith("shear-")}
+    os.makedirs(out, exist_ok=True)
+    campaigns = [(os.path.basename(os.path.normpath(d)), summaries(d)) for d in a.dirs]
 
-    fig, ax = plt.subplots(figsize=(5, 4))
-    for kind, marker in (("A", "o"), ("B", "s")):
-        pts = [(s["stages"][-1]["void_ratio"], s["stages"][-1]["coordination"], n.split("-")[2])
-               for n, (_, s) in preps.items() if n.startswith(f"prep-{kind}-")]
-        if pts:
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker, label=f"type {kind}", ls="none")
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    for label, runs in campaigns:
+        for kind, marker in (("A", "o"), ("B", "s")):
+            pts = [(s["stages"][-1]["void_ratio"], s["stages"][-1]["coordination"], n.split("-")[2])
+                   for n, (_, s) in runs.items() if n.startswith(f"prep-{kind}-")]
+            if not pts:
+                continue
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker, ls="none",
+                    label=f"{label} {kind}" if len(campaigns) > 1 else f"type {kind}")
             for e, z, mu in pts:
                 ax.annotate(mu, (e, z), fontsize=7, xytext=(3, 3), textcoords="offset points")
     ax.set_xlabel("e_iso")
     ax.set_ylabel("Z*")
-    ax.legend()
+    ax.legend(fontsize=7)
     ax.set_title("Z* against e (labels: mu_iso)")
     fig.tight_layout()
     fig.savefig(os.path.join(out, "zstar_vs_e.png"), dpi=120)
 
+    shears = [(label, n, r) for label, runs in campaigns for n, r in runs.items() if n.startswith("shear-")]
     if shears:
         fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 7), sharex=True)
-        for n, (folder, s) in sorted(shears.items()):
+        for label, n, (folder, s) in sorted(shears):
             m = re.match(r"shear-([AB])-([\d.]+)-mus([\d.]+)", n)
             if not m or (m.group(1) == "B" and m.group(2) != m.group(3)):
-                continue  # the B-mu_iso, mu_s = mu_iso pairs, with their A twins
+                continue  # the B-mu_iso, mu_s = mu_iso tests, beside their A twins
             g, tau, ev = series(folder, s["stages"][-1])
             style = "-" if m.group(1) == "A" else "--"
-            ax1.plot(g, tau, style, label=f"{m.group(1)} mu={m.group(3)}")
+            name = f"{m.group(1)} mu={m.group(3)}" + (f" ({label})" if len(campaigns) > 1 else "")
+            ax1.plot(g, tau, style, label=name)
             ax2.plot(g, ev, style)
         ax1.set_ylabel("tau / sigma_n")
         ax1.legend(fontsize=7, ncol=2)
@@ -77,16 +82,17 @@ def main():
         fig.savefig(os.path.join(out, "shear_curves.png"), dpi=120)
 
         fig, ax = plt.subplots(figsize=(5, 4))
-        by_mus = {}
-        for n, (folder, s) in shears.items():
-            m = re.match(r"shear-B-([\d.]+)-mus([\d.]+)", n)
-            prep = preps.get(f"prep-B-{m.group(1)}") if m else None
-            if prep:
-                by_mus.setdefault(m.group(2), []).append(
-                    (prep[1]["stages"][-1]["coordination"], s["stages"][-1]["friction_angle_deg"]))
-        for mus, pts in sorted(by_mus.items()):
-            pts.sort()
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=f"mu_s = {mus}")
+        for label, runs in campaigns:
+            by_mus = {}
+            for n, (folder, s) in runs.items():
+                m = re.match(r"shear-B-([\d.]+)-mus([\d.]+)", n)
+                prep = runs.get(f"prep-B-{m.group(1)}") if m else None
+                if prep:
+                    by_mus.setdefault(m.group(2), []).append(
+                        (prep[1]["stages"][-1]["coordination"], s["stages"][-1]["friction_angle_deg"]))
+            for mus, pts in sorted(by_mus.items()):
+                pts.sort()
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=f"{label} mu_s = {mus}")
         ax.set_xlabel("Z* (B samples)")
         ax.set_ylabel("peak friction angle (deg)")
         ax.legend(fontsize=7)
