@@ -38,3 +38,17 @@ if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
     add_subdirectory(bench)
   endif()
 endif()
+
+# Installation: headers, the exported gdem::gdem target and a package config, so that a
+# downstream project writes find_package(gdem CONFIG REQUIRED) and links gdem::gdem.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS gdem EXPORT gdemTargets)
+install(DIRECTORY include/gdem DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT gdemTargets NAMESPACE gdem:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/gdem)
+configure_package_config_file(cmake/gdemConfig.cmake.in ${PROJECT_BINARY_DIR}/gdemConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/gdem)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/gdemConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/gdemConfig.cmake ${PROJECT_BINARY_DIR}/gdemConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/gdem)

@@ -48,3 +48,10 @@ set_tests_properties(study_quick_subset PROPERTIES TIMEOUT 3000 LABELS study)
 add_test(NAME cli_bad_input
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_input.sh $<TARGET_FILE:gdem-run>
                  ${CMAKE_CURRENT_BINARY_DIR}/cli-work)
+
+# The CMake package: install, find_package from a consumer with its own contact law, and
+# add_subdirectory.
+add_test(NAME cmake_package_consumer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/consumer-work)
+set_tests_properties(cmake_package_consumer PROPERTIES TIMEOUT 600)
