@@ -72,5 +72,3 @@ BENCHMARK_TEMPLATE(contact_kernel, contact::LinearFrictionless);
 BENCHMARK_TEMPLATE(contact_kernel, contact::LinearFrictional);
 BENCHMARK_TEMPLATE(dense_step, contact::LinearFrictionless)->Arg(1024)->Arg(5041);
 BENCHMARK_TEMPLATE(dense_step, contact::LinearFrictional)->Arg(1024)->Arg(5041);
-
-BENCHMARK_MAIN();

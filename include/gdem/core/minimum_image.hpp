@@ -9,9 +9,17 @@
 
 namespace gdem {
 
+/// The integer image offset n that brings ds + n into [-1/2, 1/2] (one component). The
+/// searches call it on wrapped positions, |ds| < 1, where two comparisons do; farther
+/// separations take the general (slower, library) rounding.
+inline double image_offset(double ds) {
+  if (std::abs(ds) < 1.5) return double(ds < -0.5) - double(ds > 0.5);
+  return -std::nearbyint(ds);
+}
+
 /// The integer image offset that brings the reduced separation ds into [-1/2, 1/2]^2.
 inline Vec2 image_shift(const Vec2& ds) {
-  return {-std::nearbyint(ds.x()), -std::nearbyint(ds.y())};
+  return {image_offset(ds.x()), image_offset(ds.y())};
 }
 
 /// Wraps a reduced coordinate into [0, 1).
