@@ -223,3 +223,28 @@ BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
   BOOST_TEST(final_state.size() == 100u);
   BOOST_TEST(!final_state.springs.empty());
 }
+
+BOOST_AUTO_TEST_CASE(a_blow_up_stops_the_run_saying_what_and_keeps_the_last_good_state) {
+  // Gear at dt = 1.0 sqrt(m_min/kN) is past its stability limit: once the compression has
+  // built lasting contacts, it explodes.
+  const auto out = std::filesystem::temp_directory_path() / "gdem-blowup-test";
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(out);
+  auto doc = json::parse(R"({"particles": {"count": 100}, "dt_factor": 1.0,
+      "stages": [{"type": "lattice"}, {"type": "compress"}]})");
+  const auto p = protocol::parse_protocol(doc, ".");
+  bool converged = true;
+  try {
+    protocol::run_protocol(p, protocol::initial_state(p), out, converged);
+    BOOST_FAIL("the run did not stop");
+  } catch (const BlowUp& e) {
+    const std::string what = e.what();
+    BOOST_TEST_MESSAGE(what);
+    BOOST_TEST(what.find("stage 'compress'") != std::string::npos);
+    BOOST_TEST(what.find("dt_factor = 1") != std::string::npos);
+    BOOST_TEST((what.find("overlap by") != std::string::npos ||
+                what.find("non-finite") != std::string::npos));
+  }
+  const auto good = protocol::read_state(out / "last_good_state.json");
+  BOOST_TEST(good.size() == 100u);
+}

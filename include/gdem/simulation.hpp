@@ -1,10 +1,13 @@
 // Simulation<Law, Stepper, Cell, Search>: the driver that composes the four policies.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -20,6 +23,12 @@ namespace gdem {
 namespace detail {
 struct NoStorage {};
 }  // namespace detail
+
+/// A simulation whose state is no longer sound (see Simulation::check_health).
+class BlowUp : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 /// The driver: owns the particle state, the pair list with its per-contact history and the
 /// loops; the policies only compute.
@@ -148,6 +157,30 @@ class Simulation {
     dt_ = dt;
   }
   double time() const { return time_; }
+
+  /// The deepest contact of the last force evaluation: overlap / smaller radius, and its pair.
+  struct DeepestContact {
+    double ratio = 0.0;
+    std::uint32_t i = 0, j = 0;
+  };
+  const DeepestContact& deepest_contact() const { return deepest_; }
+
+  /// Throws BlowUp, saying what and where, if the state is no longer sound: a non-finite
+  /// position, velocity or force, or an overlap deeper than `max_overlap` of the smaller
+  /// radius (a time step too large for the stiffness, or a stress far beyond kN). O(N).
+  void check_health(double max_overlap) const {
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      if (!std::isfinite(p_.s[i].squaredNorm() + p_.v[i].squaredNorm() + p_.f[i].squaredNorm()))
+        throw BlowUp("disc " + std::to_string(i) +
+                     " has a non-finite position, velocity or force at step " +
+                     std::to_string(steps_));
+    if (deepest_.ratio > max_overlap) {
+      std::ostringstream m;
+      m << "discs " << deepest_.i << " and " << deepest_.j << " overlap by " << deepest_.ratio
+        << " of the smaller radius (limit " << max_overlap << ") at step " << steps_;
+      throw BlowUp(m.str());
+    }
+  }
   std::size_t steps() const { return steps_; }
 
  private:
@@ -216,6 +249,7 @@ class Simulation {
     Mat2 virial = Mat2::Zero();
     [[maybe_unused]] const Mat2 l = cell_.velocity_gradient();
     const bool advance = step != 0.0;
+    DeepestContact deepest;
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
       const auto i = pairs_.i[k], j = pairs_.j[k];
       const Vec2 r = h * (p_.s[j] - p_.s[i] + pairs_.shift[k]);
@@ -230,6 +264,9 @@ class Simulation {
       if (!(d2 > 0.0)) throw_coincident(i, j);
       const double d = std::sqrt(d2);
       const Vec2 n = r / d;
+      if (const double ratio = (reach - d) / std::min(p_.radius[i], p_.radius[j]);
+          ratio > deepest.ratio)
+        deepest = {ratio, i, j};
       Vec2 v_rel = p_.v[j] - p_.v[i];
       if constexpr (Cell::deforming) v_rel += l * r;
       ContactKinematics kin{reach - d, -v_rel.dot(n), 0.0, 1.0 / (p_.inv_mass[i] + p_.inv_mass[j])};
@@ -268,6 +305,7 @@ class Simulation {
       virial -= fi * r.transpose();
     }
     contact_virial_ = virial;
+    deepest_ = deepest;
   }
 
   [[noreturn]] static void throw_coincident(std::size_t i, std::size_t j) {
@@ -287,6 +325,7 @@ class Simulation {
   [[no_unique_address]] HistoryStore new_history_{};
   std::vector<Vec2> pair_force_;
   Mat2 contact_virial_ = Mat2::Zero();
+  DeepestContact deepest_;
   double dt_;
   double time_ = 0.0;
   std::size_t steps_ = 0;

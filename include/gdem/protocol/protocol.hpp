@@ -101,6 +101,7 @@ struct Protocol {
   double skin = 0.025;                    ///< Verlet-list skin (length)
   double dt_factor = 0.02;                ///< dt = dt_factor sqrt(m_min / kN)
   std::size_t record_every_steps = 2000;  ///< time-series row interval outside shear
+  double max_overlap = 0.1;  ///< a deeper overlap (of the smaller radius) stops the run
   std::vector<Stage> stages;
 };
 
@@ -258,6 +259,7 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     ns.finish();
   }
   p.dt_factor = root.number("dt_factor", p.dt_factor, 0.0, 1.0, true);
+  p.max_overlap = root.number("max_overlap", p.max_overlap, 0.0, 1.0, true);
   p.record_every_steps = std::size_t(
       root.integer("record_every_steps", (long long)p.record_every_steps, 1, 1'000'000'000));
 

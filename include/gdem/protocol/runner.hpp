@@ -53,6 +53,8 @@ class Runner {
     for (std::size_t k = 0; k < p_.stages.size(); ++k) {
       const auto& stage = p_.stages[k];
       index_ = k;
+      last_good_ = st_;
+      last_good_step_ = 0;
       const auto t0 = std::chrono::steady_clock::now();
       nlohmann::json entry =
           std::visit([&](const auto& spec) { return run_stage(stage, spec); }, stage.spec);
@@ -127,6 +129,30 @@ class Runner {
     return cell;
   }
 
+  // Stops the run if the state is no longer sound, after saving the last state that was;
+  // otherwise, every `record_every_steps`, remembers the current state as good.
+  template <class S>
+  void guard(const S& sim, const Stage& stage) {
+    try {
+      sim.check_health(p_.max_overlap);
+    } catch (const BlowUp& e) {
+      write_state(out_ / "last_good_state.json", last_good_);
+      std::ostringstream m;
+      m << "stage '" << stage.name << "': " << e.what() << ". The time step is probably too large"
+        << " for the contact stiffness (dt_factor = " << p_.dt_factor
+        << ", kappa = " << p_.model.kappa
+        << "): lower dt_factor (or raise max_overlap if such overlaps are meant). The last good "
+        << "state (time " << last_good_.time << ") is in last_good_state.json";
+      throw BlowUp(m.str());
+    }
+    if (sim.steps() >= last_good_step_ + p_.record_every_steps || sim.steps() < last_good_step_) {
+      last_good_ = st_;
+      capture(sim, last_good_);
+      last_good_.time = st_.time + sim.time();
+      last_good_step_ = sim.steps();
+    }
+  }
+
   template <class S>
   Row row(const S& sim, double gamma, double area_ref, double sigma_n) const {
     return sample(sim, sim.steps(), st_.time + sim.time(), gamma, area_ref, sigma_n);
@@ -199,6 +225,7 @@ class Runner {
           sim.step();
           for (std::size_t i = 0; i < p.size(); ++i) path[i] += p.v[i].norm() * sim.dt();
         }
+        guard(sim, stage);
         done = 1e300;
         for (std::size_t i = 0; i < p.size(); ++i)
           done = std::min(done, path[i] / (k.diameters * 2.0 * p.radius[i]));
@@ -237,6 +264,7 @@ class Runner {
       std::size_t last_row = 0;
       const auto st = prep::run_to_equilibrium(
           sim, c.rule, c.cell.damping_ratio, [&](const prep::EquilibriumStatus& s) {
+            guard(sim, stage);
             if (s.steps - last_row >= p_.record_every_steps) {
               ts.add(row(sim, 0.0, area, c.sigma0));
               last_row = s.steps;
@@ -316,6 +344,7 @@ class Runner {
           const std::size_t chunk = std::min<std::size_t>(n, 500);
           prep::damp_cell(sim, h.cell.damping_ratio);
           sim.run(chunk);
+          guard(sim, stage);
           n -= chunk;
         }
         const Row r = row(sim, gamma(), area, h.sigma_n);
@@ -353,6 +382,8 @@ class Runner {
   State st_;
   nlohmann::json summary_;
   std::size_t index_ = 0;
+  State last_good_;
+  std::size_t last_good_step_ = 0;
   bool converged_ = true;
 };
 
