@@ -70,6 +70,7 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
       {"/particles/diameter_min", -0.1, "$.particles.diameter_min", "must be > 0"},
       {"/integrator", "rk4", "$.integrator", "must be one of"},
       {"/dt_factor", 2.0, "$.dt_factor", "must be <= 1"},
+      {"/dt_factor", 0.5, "$.dt_factor", "past the stability limit"},
       {"/stages/1/type", "wiggle", "$.stages[1].type", "must be one of"},
       {"/stages", json::array(), "$.stages", "no stages"},
   };
@@ -230,7 +231,8 @@ BOOST_AUTO_TEST_CASE(a_blow_up_stops_the_run_saying_what_and_keeps_the_last_good
   const auto out = std::filesystem::temp_directory_path() / "gdem-blowup-test";
   std::filesystem::remove_all(out);
   std::filesystem::create_directories(out);
-  auto doc = json::parse(R"({"particles": {"count": 100}, "dt_factor": 1.0,
+  auto doc =
+      json::parse(R"({"particles": {"count": 100}, "dt_factor": 1.0, "allow_unstable_dt": true,
       "stages": [{"type": "lattice"}, {"type": "compress"}]})");
   const auto p = protocol::parse_protocol(doc, ".");
   bool converged = true;

@@ -7,6 +7,7 @@
 
 #include "gdem/concepts.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/integrate/stability.hpp"
 
 namespace gdem::integrate {
 
@@ -24,6 +25,15 @@ namespace gdem::integrate {
 /// tests/accuracy/convergence_test.cpp). Initialised with a = F/m and b from the driver's
 /// estimate of the jerk (`wants_jerk`): with b = 0 the start alone would make it second order.
 struct Gear3 {
+  /// Critical omega dt of the stiffest mode of a pre-compressed periodic chain against the
+  /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98), measured by bisection
+  /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped, the Verlet
+  /// family's theoretical limit is 2.
+  static constexpr double critical_omega_dt[] = {1.4454, 1.1731, 1.1207, 0.9208, 0.7722, 0.6589,
+                                                 0.5723, 0.5037, 0.4494, 0.4047, 0.3742};
+  static double stability_limit(double zeta_mode) {
+    return interpolate_limit(critical_omega_dt, zeta_mode);
+  }
   static constexpr int order = 3;
   static constexpr bool wants_jerk = true;
   static constexpr double c0 = 1.0 / 6.0, c1 = 5.0 / 6.0, c2 = 1.0, c3 = 1.0 / 3.0;

@@ -5,6 +5,7 @@
 
 #include "gdem/concepts.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/integrate/stability.hpp"
 
 namespace gdem::integrate {
 
@@ -19,6 +20,15 @@ namespace gdem::integrate {
 /// rest under load, and identical collisions when a contact starts from free flight.
 /// Symplectic for conservative forces; stable for dt < 2/omega. No per-disc storage.
 struct SymplecticEuler {
+  /// Critical omega dt of the stiffest mode of a pre-compressed periodic chain against the
+  /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98), measured by bisection
+  /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped, the Verlet
+  /// family's theoretical limit is 2.
+  static constexpr double critical_omega_dt[] = {1.9995, 1.7996, 1.6596, 1.5768, 1.4778, 1.4140,
+                                                 1.3235, 1.2416, 1.1664, 1.0979, 1.0464};
+  static double stability_limit(double zeta_mode) {
+    return interpolate_limit(critical_omega_dt, zeta_mode);
+  }
   static constexpr int order = 1;
   template <bool Rotating>
   struct Data {};

@@ -4,15 +4,20 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <variant>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "gdem/integrate/gear3.hpp"
+#include "gdem/integrate/symplectic_euler.hpp"
+#include "gdem/integrate/velocity_verlet.hpp"
 #include "gdem/io/json_reader.hpp"
 #include "gdem/prep/equilibrium.hpp"
 
@@ -101,7 +106,8 @@ struct Protocol {
   double skin = 0.025;                    ///< Verlet-list skin (length)
   double dt_factor = 0.02;                ///< dt = dt_factor sqrt(m_min / kN)
   std::size_t record_every_steps = 2000;  ///< time-series row interval outside shear
-  double max_overlap = 0.1;  ///< a deeper overlap (of the smaller radius) stops the run
+  double max_overlap = 0.1;        ///< a deeper overlap (of the smaller radius) stops the run
+  bool allow_unstable_dt = false;  ///< run past the estimated stability limit (a warning only)
   std::vector<Stage> stages;
 };
 
@@ -199,6 +205,44 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
 
 }  // namespace detail
 
+/// The largest stable dt factor of the protocol's integrator for contacts of damping ratio
+/// zeta in a dense packing (integrate::max_dt_factor).
+inline double max_dt_factor(Integrator i, double zeta) {
+  switch (i) {
+    case Integrator::gear3:
+      return integrate::max_dt_factor<integrate::Gear3>(zeta);
+    case Integrator::velocity_verlet:
+      return integrate::max_dt_factor<integrate::VelocityVerlet>(zeta);
+    default:
+      return integrate::max_dt_factor<integrate::SymplecticEuler>(zeta);
+  }
+}
+
+/// Refuses a dt_factor past the stability limit of any stage (its contact damping sets the
+/// limit), or only warns with "allow_unstable_dt": true.
+inline void check_time_step(const Protocol& p) {
+  double limit = 1e300, zeta_at = 0.0;
+  for (const auto& st : p.stages) {
+    double zeta = -1.0;
+    if (const auto* k = std::get_if<ShakeStage>(&st.spec)) zeta = k->zeta;
+    if (const auto* c = std::get_if<CompressStage>(&st.spec)) zeta = c->zeta;
+    if (const auto* h = std::get_if<ShearStage>(&st.spec)) zeta = h->zeta;
+    if (zeta >= 0.0 && max_dt_factor(p.integrator, zeta) < limit) {
+      limit = max_dt_factor(p.integrator, zeta);
+      zeta_at = zeta;
+    }
+  }
+  if (p.dt_factor <= limit) return;
+  std::ostringstream m;
+  m << p.dt_factor
+    << " is past the stability limit of this integrator for contacts with zeta = " << zeta_at
+    << ": about " << limit << " in a dense packing (measured critical time step, "
+    << "integrate/stability.hpp); use at most " << 0.5 * limit << " (the study uses 0.02), or set "
+    << "\"allow_unstable_dt\": true to run anyway";
+  if (!p.allow_unstable_dt) io::JsonObject::fail("$.dt_factor", m.str());
+  std::fprintf(stderr, "gdem: warning: $.dt_factor: %s\n", m.str().c_str());
+}
+
 /// Reads a protocol document; relative paths in it are taken from `base_dir`, and a run
 /// named in `particles.after` is looked for beside `out_dir` (its final state.json).
 inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::path& base_dir,
@@ -260,6 +304,7 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
   }
   p.dt_factor = root.number("dt_factor", p.dt_factor, 0.0, 1.0, true);
   p.max_overlap = root.number("max_overlap", p.max_overlap, 0.0, 1.0, true);
+  p.allow_unstable_dt = root.boolean("allow_unstable_dt", p.allow_unstable_dt);
   p.record_every_steps = std::size_t(
       root.integer("record_every_steps", (long long)p.record_every_steps, 1, 1'000'000'000));
 
@@ -279,6 +324,7 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
       io::JsonObject::fail(path + ".type",
                            "the particles come from a state file: no lattice stage");
   }
+  check_time_step(p);
   if (!p.particles.from && p.stages.front().type != "lattice")
     io::JsonObject::fail("$.stages[0].type",
                          "without \"particles.from\" the first stage must be a lattice, got \"" +

@@ -1,0 +1,39 @@
+// Stability limits of the steppers: interpolating a measured table against the damping ratio.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <iterator>
+
+namespace gdem::integrate {
+
+/// The damping ratios at which each stepper's critical omega dt is tabulated.
+inline constexpr double stability_zetas[] = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5,
+                                             0.6, 0.7, 0.8, 0.9, 0.98};
+
+/// Linear interpolation of a table over `stability_zetas`; beyond 0.98, the last value.
+template <std::size_t N>
+double interpolate_limit(const double (&table)[N], double zeta) {
+  static_assert(N == std::size(stability_zetas), "one critical value per tabulated zeta");
+  if (!(zeta > 0.0)) return table[0];
+  for (std::size_t k = 1; k < N; ++k)
+    if (zeta <= stability_zetas[k]) {
+      const double w =
+          (zeta - stability_zetas[k - 1]) / (stability_zetas[k] - stability_zetas[k - 1]);
+      return (1.0 - w) * table[k - 1] + w * table[k];
+    }
+  return table[N - 1];
+}
+
+/// The largest dt factor f (dt = f sqrt(m_min / kN)) a stepper tolerates in a dense packing
+/// of contacts with damping ratio zeta. The tables are measured on a chain's stiffest mode,
+/// omega = 2 sqrt(kN / m); in a 2D packing a disc of the smallest mass with up to six
+/// contacts whose neighbours move against it bounds the stiffest mode by
+/// omega_max^2 = 6 kN / m_min, so f < limit(zeta) * 2 / sqrt(6) / 2 = limit(zeta) / sqrt(6).
+template <class Step>
+double max_dt_factor(double zeta) {
+  return Step::stability_limit(zeta) / std::sqrt(6.0);
+}
+
+}  // namespace gdem::integrate
