@@ -71,6 +71,7 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
       {"/integrator", "rk4", "$.integrator", "must be one of"},
       {"/dt_factor", 2.0, "$.dt_factor", "must be <= 1"},
       {"/dt_factor", 0.5, "$.dt_factor", "past the stability limit"},
+      {"/particles/count", 4, "$.particles.count", "too small"},
       {"/stages/1/type", "wiggle", "$.stages[1].type", "must be one of"},
       {"/stages", json::array(), "$.stages", "no stages"},
   };

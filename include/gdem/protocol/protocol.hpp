@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "gdem/core/types.hpp"
 #include "gdem/integrate/gear3.hpp"
 #include "gdem/integrate/symplectic_euler.hpp"
 #include "gdem/integrate/velocity_verlet.hpp"
@@ -325,6 +326,20 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
                            "the particles come from a state file: no lattice stage");
   }
   check_time_step(p);
+  if (!p.particles.from) {
+    // The densest state the stages can reach (e ~ 0.1) must still leave the minimum image
+    // exact: the largest interaction range below half the cell side.
+    const double d0 = p.particles.d_min, d1 = p.particles.d_max;
+    const double disc_area = pi * (d0 * d0 + d0 * d1 + d1 * d1) / 12.0;
+    const double side = std::sqrt(1.1 * double(p.particles.count) * disc_area);
+    if (!(d1 + p.skin < 0.5 * side))
+      io::JsonObject::fail("$.particles.count", std::to_string(p.particles.count) +
+                                                    " discs make a periodic cell too small for "
+                                                    "discs of diameter up to " +
+                                                    std::to_string(d1) +
+                                                    " once dense (side about " +
+                                                    std::to_string(side) + "); use more discs");
+  }
   if (!p.particles.from && p.stages.front().type != "lattice")
     io::JsonObject::fail("$.stages[0].type",
                          "without \"particles.from\" the first stage must be a lattice, got \"" +
