@@ -42,13 +42,15 @@ int main(int argc, char** argv) {
   }
   if (protocol_file.empty()) usage("no protocol given");
   if (out.empty()) out = fs::path("out") / protocol_file.stem();
+  out = fs::absolute(out).lexically_normal();
+  if (!out.has_filename()) out = out.parent_path();  // "DIR/" names DIR
 
   using namespace gdem;
   protocol::Protocol p;
   protocol::State initial;
   try {
     // Everything is read and checked before anything is written.
-    p = protocol::read_protocol(protocol_file, fs::absolute(out));
+    p = protocol::read_protocol(protocol_file, out);
     initial = protocol::initial_state(p);
     if (p.particles.from) {
       double r_max = 0.0;

@@ -50,7 +50,10 @@ def table(out, names):
         except (OSError, ValueError):
             rows.append(f"{name:28s} (no result)")
             continue
-        last = s["stages"][-1]
+        if "final_state" not in s:
+            rows.append(f"{name:28s} (incomplete: see {os.path.join(out, name, 'log.txt')})")
+            continue
+        last = [st for st in s["stages"] if "void_ratio" in st][-1]
         line = (f"{name:28s} e {last['void_ratio']:.4f}  contacts {last['contacts']:6d}  "
                 f"x0 {last['rattler_fraction']:.3f}  Z* {last['coordination']:.3f}")
         if last["type"] == "shear":
@@ -78,6 +81,15 @@ def main():
     for n in wanted:
         if n not in runs:
             sys.exit(f"study: no protocol {n} in {root}")
+    for n, doc in runs.items():
+        dep, seen = after(doc), {n}
+        while dep:
+            if dep not in runs:
+                sys.exit(f"study: {n} starts after {dep}, which is not a protocol in {root}")
+            if dep in seen:
+                sys.exit(f"study: {n} depends on itself through {dep}")
+            seen.add(dep)
+            dep = after(runs[dep])
     todo, stack = set(), list(wanted)
     while stack:
         n = stack.pop()
@@ -106,14 +118,18 @@ def main():
                 break
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for f in finished:
-                name, rc, wall = f.result()
-                del running[f]
+                name = running.pop(f)
+                try:
+                    _, rc, wall = f.result()
+                except OSError as e:  # the binary could not be started
+                    print(f"study: {name}: {e}", file=sys.stderr)
+                    rc, wall = -1, 0.0
                 ok = rc in (0, 3)
                 (done if ok else failed).add(name)
                 print(f"study: {name} {'done' if ok else 'FAILED (rc %d)' % rc} in {wall:.0f} s"
                       + ("" if ok else f", see {os.path.join(out, name, 'log.txt')}"), file=sys.stderr)
     print(table(out, sorted(todo)))
-    sys.exit(1 if failed else 0)
+    sys.exit(1 if failed or pending else 0)
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ gdem_test(protocol_test protocol_test.cpp)
 gdem_test(collision_test accuracy/collision_test.cpp)
 gdem_test(convergence_test accuracy/convergence_test.cpp)
 gdem_test(stability_test accuracy/stability_test.cpp)
+gdem_test(extremes_test accuracy/extremes_test.cpp)
 gdem_test(compression_test accuracy/compression_test.cpp)
 
 # Every public header compiles on its own: one translation unit per header.

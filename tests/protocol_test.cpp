@@ -74,6 +74,8 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
       {"/particles/count", 4, "$.particles.count", "too small"},
       {"/stages/1/type", "wiggle", "$.stages[1].type", "must be one of"},
       {"/stages", json::array(), "$.stages", "no stages"},
+      {"/stages/1/name", "a/b", "$.stages[1].name", "must be letters"},
+      {"/stages/1/name", "..", "$.stages[1].name", "must be letters"},
   };
   for (const auto& c : cases) {
     auto doc = minimal();

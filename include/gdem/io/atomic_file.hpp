@@ -20,7 +20,11 @@ inline void write_atomically(const std::filesystem::path& path, const std::strin
     if (!out) throw std::runtime_error("cannot write " + tmp);
     out << content;
     out.flush();
-    if (!out) throw std::runtime_error("error while writing " + tmp);
+    if (!out) {
+      out.close();
+      std::filesystem::remove(tmp);
+      throw std::runtime_error("error while writing " + tmp);
+    }
   }
   if (FILE* f = std::fopen(tmp.c_str(), "rb")) {
     ::fsync(::fileno(f));

@@ -1,6 +1,7 @@
 // Strict reading of JSON input: every key known, every value checked, errors name the path.
 #pragma once
 
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -55,8 +56,13 @@ class JsonObject {
   long long integer(const std::string& key, long long fallback, long long lo, long long hi) {
     if (!has(key)) return fallback;
     const auto& v = get(key);
-    if (!v.is_number_integer()) fail(path_of(key), "expected an integer, got " + shown(v));
-    const long long x = v.get<long long>();
+    // Whole numbers written with an exponent (2e7) count as integers.
+    const bool whole_float = v.is_number_float() && std::isfinite(v.get<double>()) &&
+                             std::floor(v.get<double>()) == v.get<double>() &&
+                             std::abs(v.get<double>()) < 9e18;
+    if (!v.is_number_integer() && !whole_float)
+      fail(path_of(key), "expected an integer, got " + shown(v));
+    const long long x = whole_float ? static_cast<long long>(v.get<double>()) : v.get<long long>();
     if (x < lo || x > hi)
       fail(path_of(key),
            "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + shown(v));

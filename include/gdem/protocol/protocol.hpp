@@ -2,6 +2,7 @@
 // read strictly from JSON (docs/protocol.md is the schema).
 #pragma once
 
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -114,6 +115,15 @@ struct Protocol {
 
 namespace detail {
 
+/// A name that is safe as a file name in the output directory.
+inline bool plain_name(const std::string& s) {
+  if (s.empty() || s[0] == '.') return false;
+  for (char c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-'))
+      return false;
+  return true;
+}
+
 inline CellSettings cell_settings(io::JsonObject& s, CellSettings c) {
   if (!s.has("cell")) return c;
   auto o = s.object("cell");
@@ -144,6 +154,10 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
   Stage st;
   st.type = s.string_required("type", {"lattice", "shake", "compress", "dilate", "shear", "save"});
   st.name = s.string("name", st.type);
+  if (!plain_name(st.name))
+    io::JsonObject::fail(
+        s.path_of("name"),
+        "must be letters, digits, '.', '_' or '-', not starting with '.', got \"" + st.name + "\"");
   const double mu_default = p.model.mu;
   if (st.type == "lattice") {
     LatticeStage l;
@@ -194,10 +208,14 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
   } else {
     SaveStage v;
     v.file = s.string("file", v.file);
-    if (v.file.empty() || v.file.find('/') != std::string::npos || v.file == "summary.json")
-      io::JsonObject::fail(
-          s.path_of("file"),
-          "must be a plain file name other than summary.json, got \"" + v.file + "\"");
+    const bool reserved = v.file == "summary.json" || v.file == "state.json" ||
+                          v.file == "last_good_state.json" || v.file == "log.txt" ||
+                          (v.file.size() > 4 && v.file.substr(v.file.size() - 4) == ".csv");
+    if (!plain_name(v.file) || reserved)
+      io::JsonObject::fail(s.path_of("file"),
+                           "must be a plain file name (letters, digits, '.', '_', '-') other than "
+                           "the run's own outputs, got \"" +
+                               v.file + "\"");
     st.spec = v;
   }
   s.finish();

@@ -56,8 +56,15 @@ class Runner {
       last_good_ = st_;
       last_good_step_ = 0;
       const auto t0 = std::chrono::steady_clock::now();
-      nlohmann::json entry =
-          std::visit([&](const auto& spec) { return run_stage(stage, spec); }, stage.spec);
+      nlohmann::json entry;
+      try {
+        entry = std::visit([&](const auto& spec) { return run_stage(stage, spec); }, stage.spec);
+      } catch (const std::invalid_argument& e) {
+        // A state the configuration refuses (a cell grown too small for its discs, ...).
+        write_state(out_ / "last_good_state.json", last_good_);
+        throw std::runtime_error("stage '" + stage.name + "': " + e.what() +
+                                 ". The last good state is in last_good_state.json");
+      }
       const double wall =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double steps = entry.value("steps", 0.0);
@@ -327,7 +334,6 @@ class Runner {
     const double gamma_dot =
         measure::shear_rate_for(h.inertial_number, mean_diameter(), st_.density, h.sigma_n);
     with_law(h.mu, h.zeta, [&](const auto& law) {
-      st_.h_dot.setZero();
       auto sim =
           build(law, controlled(cell::Control::simple_shear(gamma_dot, h.sigma_n, 1.0), h.cell));
       TimeSeries ts;
