@@ -58,6 +58,29 @@ Particles<R> random_discs(std::size_t n, double r_min, double r_max, std::uint64
   return p;
 }
 
+/// A periodic chain of four discs of radius 1/2 along x, pre-compressed by an overlap
+/// delta per contact, in a cell 4 high: disc i sits at ((i + 1/2) spacing, 2) + s_i u with
+/// velocity s_i v and spin s_i w, s_i = +1, -1, +1, -1 (the chain's zone-boundary mode).
+template <bool R>
+struct Chain {
+  Particles<R> particles;
+  Mat2 h;
+  double spacing;  ///< rest distance between neighbours, 1 - delta
+};
+template <bool R>
+Chain<R> alternating_chain(double delta, const Vec2& u, const Vec2& v = Vec2::Zero(),
+                           double w = 0.0) {
+  const double spacing = 1.0 - delta;
+  Mat2 h;
+  h << 4.0 * spacing, 0.0, 0.0, 4.0;
+  std::vector<Disc> chain;
+  for (int i = 0; i < 4; ++i) {
+    const double s = i % 2 ? -1.0 : 1.0;
+    chain.push_back({Vec2(spacing * (i + 0.5), 2.0) + s * u, 0.5, s * v, s * w});
+  }
+  return {discs<R>(h, chain), h, spacing};
+}
+
 /// Side of the square cell that holds the discs of `p` at void ratio e.
 template <bool R>
 double side_for_void_ratio(const Particles<R>& p, double e) {

@@ -33,21 +33,12 @@ constexpr double kn = 1e4;
 template <class Step>
 double chain_error(double zeta, int steps_per_period) {
   using Sim = Simulation<contact::LinearFrictionless, Step, cell::Fixed, search::BruteForce>;
-  const double radius = 0.5, delta = 0.01, a = 0.002;
-  const double length = 4.0 * (2.0 * radius - delta);
-  const double spacing = length / 4.0;
-  Mat2 h;
-  h << length, 0.0, 0.0, 4.0;
-  std::vector<test::Disc> chain;
+  const double radius = 0.5, a = 0.002;
   const double m = pi * radius * radius;
   const double gn = 2.0 * zeta * std::sqrt(kn * 0.5 * m);
   const double w0 = std::sqrt(4.0 * kn / m), b = 2.0 * gn / m, w = std::sqrt(w0 * w0 - b * b);
   const double v0 = 0.7 * a * w0;
-  for (int i = 0; i < 4; ++i) {
-    const double sign = i % 2 ? -1.0 : 1.0;
-    chain.push_back({Vec2(spacing * (i + 0.5) + sign * a, 2.0), radius, Vec2(sign * v0, 0.0)});
-  }
-  auto p = test::discs<false>(h, chain);
+  auto [p, h, spacing] = test::alternating_chain<false>(0.01, Vec2(a, 0.0), Vec2(v0, 0.0));
   contact::LinearFrictionless::Params prm;
   prm.normal.kn = kn;
   prm.normal.zeta = zeta;
@@ -117,15 +108,8 @@ namespace {
 template <class Step>
 double frictional_chain(int steps_per_period) {
   using Sim = Simulation<contact::LinearFrictional, Step, cell::Fixed, search::BruteForce>;
-  const double radius = 0.5, delta = 0.01, a = 0.01;
-  const double length = 4.0 * (2.0 * radius - delta), spacing = length / 4.0;
-  Mat2 h;
-  h << length, 0.0, 0.0, 4.0;
-  std::vector<test::Disc> chain;
-  for (int i = 0; i < 4; ++i)
-    chain.push_back({Vec2(spacing * (i + 0.5), 2.0 + (i % 2 ? -a : a)), radius,
-                     Vec2(0.0, i % 2 ? 0.3 : -0.3), i % 2 ? 0.5 : -0.5});
-  auto p = test::discs<true>(h, chain);
+  auto [p, h, spacing] =
+      test::alternating_chain<true>(0.01, Vec2(0.0, 0.01), Vec2(0.0, -0.3), -0.5);
   const double m = p.mass[0];
   contact::LinearFrictional::Params prm;
   prm.normal.kn = kn;

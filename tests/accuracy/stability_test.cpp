@@ -23,14 +23,8 @@ constexpr double kn = 1e4;
 template <class Step>
 bool stable(double w_dt, double zeta) {
   using Sim = Simulation<contact::LinearFrictionless, Step, cell::Fixed, search::BruteForce>;
-  const double radius = 0.5, delta = 0.02, a = 1e-4;
-  const double length = 4.0 * (2.0 * radius - delta), spacing = length / 4.0;
-  Mat2 h;
-  h << length, 0.0, 0.0, 4.0;
-  std::vector<test::Disc> chain;
-  for (int i = 0; i < 4; ++i)
-    chain.push_back({Vec2(spacing * (i + 0.5) + (i % 2 ? -a : a), 2.0), radius});
-  auto p = test::discs<false>(h, chain);
+  const double a = 1e-4;
+  auto [p, h, spacing] = test::alternating_chain<false>(0.02, Vec2(a, 0.0));
   const double omega = 2.0 * std::sqrt(kn / p.mass[0]);
   contact::LinearFrictionless::Params prm;
   prm.normal.kn = kn;
