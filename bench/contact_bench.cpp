@@ -2,6 +2,7 @@
 // that the cost of friction (history, torque, rotation) is visible.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -16,8 +17,10 @@ std::vector<ContactKinematics> sample_kinematics(std::size_t n) {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<ContactKinematics> k(n);
-  for (auto& x : k)
+  for (auto& x : k) {
     x = {1e-3 * u(rng), u(rng) - 0.5, u(rng) - 0.5, 0.02 + 0.05 * u(rng), 1e-5 * (u(rng) - 0.5)};
+    x.sqrt_reduced_mass = std::sqrt(x.reduced_mass);
+  }
   return k;
 }
 

@@ -28,7 +28,7 @@ PairSim<Law> two_discs(double gap, Vec2 v1, double omega0 = 0.0) {
 
 // One step of a pair with reduced mass 1/2: overlap, its rate, and a slip rate held for dt.
 ContactKinematics pair_kinematics(double overlap, double rate, double slip_rate, double dt = 1e-4) {
-  return {overlap, rate, slip_rate, 0.5, slip_rate * dt};
+  return {overlap, rate, slip_rate, 0.5, slip_rate * dt, std::sqrt(0.5)};
 }
 }  // namespace
 

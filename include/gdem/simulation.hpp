@@ -193,6 +193,12 @@ class Simulation {
       std::swap(history_, new_history_);
     }
     std::swap(pairs_, new_pairs_);
+    pair_mass_.resize(pairs_.size());
+    pair_sqrt_mass_.resize(pairs_.size());
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+      pair_mass_[k] = 1.0 / (p_.inv_mass[pairs_.i[k]] + p_.inv_mass[pairs_.j[k]]);
+      pair_sqrt_mass_[k] = std::sqrt(pair_mass_[k]);
+    }
     pair_force_.assign(pairs_.size(), Vec2::Zero());
   }
 
@@ -269,7 +275,8 @@ class Simulation {
         deepest = {ratio, i, j};
       Vec2 v_rel = p_.v[j] - p_.v[i];
       if constexpr (Cell::deforming) v_rel += l * r;
-      ContactKinematics kin{reach - d, -v_rel.dot(n), 0.0, 1.0 / (p_.inv_mass[i] + p_.inv_mass[j])};
+      ContactKinematics kin{reach - d, -v_rel.dot(n), 0.0, pair_mass_[k]};
+      kin.sqrt_reduced_mass = pair_sqrt_mass_[k];
       [[maybe_unused]] Vec2 t;
       if constexpr (rotating) {
         t = perp(n);
@@ -324,6 +331,7 @@ class Simulation {
   [[no_unique_address]] HistoryStore history_{};
   [[no_unique_address]] HistoryStore new_history_{};
   std::vector<Vec2> pair_force_;
+  std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   Mat2 contact_virial_ = Mat2::Zero();
   DeepestContact deepest_;
   double dt_;

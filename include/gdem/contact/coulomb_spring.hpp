@@ -42,8 +42,9 @@ class CoulombSpring {
 
   double force(const ContactKinematics& k, double fn, History& h) const {
     h.u += k.slip;
-    const double damper =
-        p_.zeta_t > 0.0 ? 2.0 * p_.zeta_t * std::sqrt(kt_ * k.reduced_mass) * k.slip_rate : 0.0;
+    const double damper = p_.zeta_t > 0.0
+                              ? 2.0 * p_.zeta_t * std::sqrt(kt_) * k.sqrt_reduced_mass * k.slip_rate
+                              : 0.0;
     double ft = kt_ * h.u + damper;
     const double cap = p_.mu * fn;
     if (std::abs(ft) > cap) {

@@ -27,14 +27,15 @@ class LinearNormal {
   };
 
   LinearNormal() = default;
-  explicit LinearNormal(const Params& p) : p_(p) {
+  explicit LinearNormal(const Params& p)
+      : p_(p), two_zeta_sqrt_kn_(2.0 * p.zeta * std::sqrt(p.kn)) {
     if (!(p.kn > 0.0)) throw std::invalid_argument("contact: kn must be positive");
     if (!(p.zeta >= 0.0 && p.zeta < 1.0))
       throw std::invalid_argument("contact: zeta must lie in [0, 1)");
   }
 
   double force(const ContactKinematics& k) const {
-    const double gn = 2.0 * p_.zeta * std::sqrt(p_.kn * k.reduced_mass);
+    const double gn = two_zeta_sqrt_kn_ * k.sqrt_reduced_mass;
     return std::max(0.0, p_.kn * k.overlap + gn * k.overlap_rate);
   }
   double stiffness() const { return p_.kn; }
@@ -42,6 +43,7 @@ class LinearNormal {
 
  private:
   Params p_{};
+  double two_zeta_sqrt_kn_ = 2.0 * 0.7 * 100.0;  // 2 zeta sqrt(kN) of the defaults
 };
 
 }  // namespace gdem::contact

@@ -17,6 +17,8 @@ struct ContactKinematics {
   /// the spring is integrated to the scheme's order). 0 when the forces are re-evaluated
   /// without advancing time, and for laws without tangential force.
   double slip = 0.0;
+  /// sqrt(m_ij), kept per pair by the driver so that dashpots need no square root per step.
+  double sqrt_reduced_mass = 0.0;
 };
 
 /// Contact force on disc i: F_i = -fn n + ft t; disc j receives -F_i.
