@@ -5,10 +5,16 @@
 #include <random>
 #include <vector>
 
+#include <boost/mpl/list.hpp>
+
 #include "gdem/catalogue.hpp"
 #include "gdem/core/particles.hpp"
 
 namespace gdem::test {
+
+/// Every stepper, for tests over a type list (BOOST_AUTO_TEST_CASE_TEMPLATE).
+using Steppers =
+    boost::mpl::list<integrate::Gear3, integrate::VelocityVerlet, integrate::SymplecticEuler>;
 
 struct Disc {
   Vec2 r;  ///< physical position

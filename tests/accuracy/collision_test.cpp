@@ -1,7 +1,6 @@
 // Two-disc head-on collisions: restitution coefficient and contact duration of the linear
 // spring-dashpot law against their analytic values, for each integrator and several zeta.
 #define BOOST_TEST_MODULE collision
-#include <boost/mpl/list.hpp>
 #include <boost/test/unit_test.hpp>
 
 #include <cmath>
@@ -11,8 +10,7 @@
 #include "support.hpp"
 
 using namespace gdem;
-using Steppers =
-    boost::mpl::list<integrate::Gear3, integrate::VelocityVerlet, integrate::SymplecticEuler>;
+using test::Steppers;
 
 namespace {
 

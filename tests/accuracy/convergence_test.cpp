@@ -1,7 +1,6 @@
 // Integrator accuracy: observed convergence order on a smooth problem, and energy
 // conservation of an undamped frictionless gas over 1e5 steps.
 #define BOOST_TEST_MODULE convergence
-#include <boost/mpl/list.hpp>
 #include <boost/test/unit_test.hpp>
 
 #include <cmath>
@@ -15,8 +14,7 @@
 #include "support.hpp"
 
 using namespace gdem;
-using Steppers =
-    boost::mpl::list<integrate::Gear3, integrate::VelocityVerlet, integrate::SymplecticEuler>;
+using test::Steppers;
 
 namespace {
 
@@ -26,8 +24,8 @@ constexpr double kn = 1e4;
 /// overlap delta, in its zone-boundary mode u = a (1, -1, 1, -1) with a < delta / 2, so that
 /// no contact ever opens and the force stays linear. Each disc obeys
 /// m u'' = -4 kN u - 4 gN u', an oscillator with w0^2 = 4 kN / m and decay b = 2 gN / m,
-/// started with u = a and u' = 0.7 a w0 (a generic phase: the start of a Gear scheme, whose
-/// higher derivatives begin at zero, is then part of what is measured).
+/// started with u = a and u' = 0.7 a w0 (a generic phase, so that how each scheme starts
+/// is part of what is measured).
 /// Returns |u_0(T) - exact| / a at T = 2.25 periods, near a zero crossing: at a whole
 /// number of periods u sits at an extremum and the phase error would show only squared.
 template <class Step>

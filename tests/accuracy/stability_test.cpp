@@ -1,7 +1,6 @@
 // Stability limits: the critical time step of each integrator on the stiffest smooth mode
 // of a pre-compressed periodic chain, against theory where there is one.
 #define BOOST_TEST_MODULE stability
-#include <boost/mpl/list.hpp>
 #include <boost/test/unit_test.hpp>
 
 #include <cmath>
@@ -12,8 +11,7 @@
 #include "support.hpp"
 
 using namespace gdem;
-using Steppers =
-    boost::mpl::list<integrate::Gear3, integrate::VelocityVerlet, integrate::SymplecticEuler>;
+using test::Steppers;
 
 namespace {
 constexpr double kn = 1e4;
