@@ -16,9 +16,13 @@ namespace {
   std::fprintf(
       stderr,
       "%s\nusage: gdem-run PROTOCOL.json [--out DIR]\n"
+      "       gdem-run --resume DIR\n"
       "  runs the protocol's stages and writes DIR/summary.json, one CSV time series per\n"
-      "  stage and DIR/state.json (default DIR: out/<protocol name>)\n"
-      "exit status: 0 done, 1 run-time failure, 2 bad input, 3 an equilibrium not reached\n",
+      "  stage and DIR/state.json (default DIR: out/<protocol name>); DIR/checkpoint.json is\n"
+      "  kept up to date (and written on SIGINT / SIGTERM) until the run ends; --resume DIR\n"
+      "  continues from it, with the same results as an uninterrupted run\n"
+      "exit status: 0 done, 1 run-time failure, 2 bad input, 3 an equilibrium not reached,\n"
+      "  128 + signal: stopped by SIGINT or SIGTERM (resumable)\n",
       why);
   std::exit(2);
 }
@@ -26,12 +30,15 @@ namespace {
 
 int main(int argc, char** argv) {
   fs::path protocol_file, out;
+  bool resume = false;
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
     if (a == "--help" || a == "-h") usage("gdem-run");
-    if (a == "--out") {
-      if (++k >= argc) usage("--out needs a directory");
+    if (a == "--out" || a == "--resume") {
+      if (++k >= argc) usage((a + " needs a directory").c_str());
+      if (!out.empty()) usage("give one of --out and --resume, once");
       out = argv[k];
+      resume = a == "--resume";
     } else if (!a.empty() && a[0] == '-') {
       usage(("unknown option " + a).c_str());
     } else if (protocol_file.empty()) {
@@ -40,7 +47,8 @@ int main(int argc, char** argv) {
       usage(("unexpected argument " + a).c_str());
     }
   }
-  if (protocol_file.empty()) usage("no protocol given");
+  if (resume && !protocol_file.empty()) usage("--resume DIR takes no protocol: DIR holds it");
+  if (!resume && protocol_file.empty()) usage("no protocol given");
   if (out.empty()) out = fs::path("out") / protocol_file.stem();
   out = fs::absolute(out).lexically_normal();
   if (!out.has_filename()) out = out.parent_path();  // "DIR/" names DIR
@@ -48,11 +56,29 @@ int main(int argc, char** argv) {
   using namespace gdem;
   protocol::Protocol p;
   protocol::State initial;
+  nlohmann::json source, checkpoint;
   try {
     // Everything is read and checked before anything is written.
-    p = protocol::read_protocol(protocol_file, out);
-    initial = protocol::initial_state(p);
-    if (p.particles.from) {
+    if (resume) {
+      if (!fs::exists(protocol::checkpoint_path(out)) && fs::exists(out / "summary.json") &&
+          io::read_json_file((out / "summary.json").string(), "summary").contains("final_state")) {
+        std::fprintf(stderr, "gdem-run: the run in %s is complete: nothing to resume\n",
+                     out.c_str());
+        return 0;
+      }
+      checkpoint = protocol::read_checkpoint(out);
+      protocol_file = protocol::checkpoint_path(out);
+      const auto& base = checkpoint["base_dir"];
+      if (!base.is_string()) throw io::InputError("$.base_dir", "must be a string");
+      p = protocol::parse_protocol(checkpoint["protocol"], base.get<std::string>(), out);
+    } else {
+      const auto doc = io::read_json_file(protocol_file.string(), "protocol file");
+      p = protocol::parse_protocol(doc, fs::absolute(protocol_file).parent_path(), out);
+      source = {{"protocol", doc},
+                {"base_dir", fs::absolute(protocol_file).parent_path().lexically_normal()}};
+      initial = protocol::initial_state(p);
+    }
+    if (p.particles.from && !resume) {
       double r_max = 0.0;
       for (double r : initial.radius) r_max = std::max(r_max, r);
       try {
@@ -68,11 +94,29 @@ int main(int argc, char** argv) {
   }
   try {
     fs::create_directories(out);
+    if (!resume && fs::exists(protocol::checkpoint_path(out)))
+      std::fprintf(stderr,
+                   "gdem-run: starting afresh in %s: the checkpoint of an unfinished run there "
+                   "is replaced (gdem-run --resume DIR would have continued it)\n",
+                   out.c_str());
+    protocol::stop_on_signals();
     bool converged = true;
-    const auto summary = protocol::run_protocol(p, std::move(initial), out, converged);
+    if (resume)
+      source = {{"protocol", checkpoint["protocol"]}, {"base_dir", checkpoint["base_dir"]}};
+    const auto summary = protocol::run_protocol(p, std::move(initial), out, converged, source,
+                                                resume ? &checkpoint : nullptr);
     std::fprintf(stderr, "gdem-run: %zu stages done, results in %s\n", summary["stages"].size(),
                  out.c_str());
     return converged ? 0 : 3;
+  } catch (const protocol::Interrupted& e) {
+    std::fprintf(stderr,
+                 "gdem-run: %s by signal %d; the checkpoint is in %s: continue with\n"
+                 "  gdem-run --resume %s\n",
+                 e.what(), e.signal(), protocol::checkpoint_path(out).c_str(), out.c_str());
+    return 128 + e.signal();
+  } catch (const io::InputError& e) {
+    std::fprintf(stderr, "gdem-run: error in %s: %s\n", protocol_file.c_str(), e.what());
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "gdem-run: error: %s\n", e.what());
     return 1;

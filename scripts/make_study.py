@@ -14,6 +14,10 @@ NUMERICS = {"integrator": "gear3", "dt_factor": 0.02,
             "neighbour_search": {"type": "verlet", "skin": 0.025}}
 SHAKE = {"type": "shake", "diameters": 100}
 SHEAR = {"type": "shear", "name": "shear", "inertial_number": 5e-4, "gamma_max": 0.4}
+# One compression setting for every sample: the contact damping ratio during S5. Of the
+# settings compared (docs/study.md), zeta = 0.95 brings frictional A samples closest to the
+# study's void ratios; shears keep the model's zeta = 0.7.
+COMPRESS = {"type": "compress", "name": "S5", "zeta": 0.95}
 
 
 def protocol(particles, stages):
@@ -35,11 +39,11 @@ def main():
             # Type A: S0, S1, S5.
             write(folder, f"prep-A-{mu}", protocol({"count": n, "seed": 1}, [
                 {"type": "lattice", "name": "S0"}, dict(SHAKE, name="S1"),
-                {"type": "compress", "name": "S5", "mu": float(mu)}]))
+                dict(COMPRESS, mu=float(mu))]))
             # Type B: S0-S2 are A-0's; then S3, S4, S5.
             write(folder, f"prep-B-{mu}", protocol({"after": "prep-A-0"}, [
                 {"type": "dilate", "name": "S3"}, dict(SHAKE, name="S4"),
-                {"type": "compress", "name": "S5", "mu": float(mu)}]))
+                dict(COMPRESS, mu=float(mu))]))
             write(folder, f"shear-A-{mu}-mus{mu}", protocol({"after": f"prep-A-{mu}"}, [
                 dict(SHEAR, mu=float(mu))]))
             for mus in MUS[MUS.index(mu):]:

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Runs the study's protocols (examples/paper/<size>/) with several processes, in the order
 their "particles.after" dependencies require, skipping runs already complete (resume),
-then prints a table of the results. Called by scripts/study."""
+continuing interrupted ones from their checkpoints (gdem-run --resume), then prints a table
+of the results. Called by scripts/study."""
 import argparse
 import json
 import os
@@ -32,12 +33,19 @@ def complete(out, name):
         return False
 
 
+def command(binary, protocol, run_dir):
+    """gdem-run's command line: --resume where an interrupted run left a checkpoint."""
+    if os.path.exists(os.path.join(run_dir, "checkpoint.json")):
+        return [binary, "--resume", run_dir]
+    return [binary, protocol, "--out", run_dir]
+
+
 def run_one(binary, protocol, out, name):
-    os.makedirs(os.path.join(out, name), exist_ok=True)
+    run_dir = os.path.join(out, name)
+    os.makedirs(run_dir, exist_ok=True)
     t0 = time.time()
-    with open(os.path.join(out, name, "log.txt"), "w") as log:
-        rc = subprocess.call([binary, protocol, "--out", os.path.join(out, name)], stderr=log,
-                             stdout=log)
+    with open(os.path.join(run_dir, "log.txt"), "a") as log:
+        rc = subprocess.call(command(binary, protocol, run_dir), stderr=log, stdout=log)
     return name, rc, time.time() - t0
 
 

@@ -17,6 +17,7 @@ gdem_test(search_test search_test.cpp)
 gdem_test(measure_test measure_test.cpp)
 gdem_test(traits_test traits_test.cpp)
 gdem_test(protocol_test protocol_test.cpp)
+gdem_test(checkpoint_test checkpoint_test.cpp)
 # Numerical accuracy and physics tests, apart from the unit tests.
 gdem_test(collision_test accuracy/collision_test.cpp)
 gdem_test(convergence_test accuracy/convergence_test.cpp)
@@ -45,6 +46,12 @@ add_test(NAME study_quick_subset
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/study/run_subset.sh $<TARGET_FILE:gdem-run>
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/study-out)
 set_tests_properties(study_quick_subset PROPERTIES TIMEOUT 3000 LABELS study)
+
+# Checkpoints: SIGKILL at random points, --resume, results bit-identical; SIGTERM stops cleanly.
+add_test(NAME cli_kill_resume
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume.py $<TARGET_FILE:gdem-run>
+                 ${CMAKE_CURRENT_BINARY_DIR}/kill-work)
+set_tests_properties(cli_kill_resume PROPERTIES TIMEOUT 900)
 
 # gdem-run's handling of bad input: exit status 2, the JSON path and value, nothing written.
 add_test(NAME cli_bad_input

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -17,6 +18,7 @@
 #include "gdem/core/minimum_image.hpp"
 #include "gdem/core/pair_list.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/io/archive.hpp"
 
 namespace gdem {
 
@@ -138,6 +140,68 @@ class Simulation {
       if (pair_force_[k].isZero(0.0)) continue;
       const auto i = pairs_.i[k], j = pairs_.j[k];
       f(i, j, Vec2(h * (p_.s[j] - p_.s[i] + pairs_.shift[k])), pair_force_[k]);
+    }
+  }
+
+  /// Visits every piece of dynamic state with an archive (io/archive.hpp): positions,
+  /// velocities, forces, spins, the stepper's derivatives, the cell and the search with their
+  /// rates and references, the pair list with its history, forces and masses, the virial.
+  /// Loaded into a simulation built from the same particles and policies, a saved state
+  /// continues the run bit for bit (checkpoints). A law's History is stored as its doubles.
+  template <class Ar>
+  void visit_state(Ar& ar) {
+    ar("time", time_);
+    ar("steps", steps_);
+    ar("dt", dt_);
+    ar("s", p_.s);
+    ar("v", p_.v);
+    ar("f", p_.f);
+    if constexpr (rotating) {
+      ar("omega", p_.angular.omega);
+      ar("torque", p_.angular.torque);
+      ar("dr", p_.angular.dr);
+      ar("dtheta", p_.angular.dtheta);
+    }
+    io::visit_member(ar, "stepper", step_data_);
+    io::visit_member(ar, "cell", cell_);
+    io::visit_member(ar, "search", search_);
+    ar.resizable("pair_i", pairs_.i);
+    ar.resizable("pair_j", pairs_.j);
+    ar.resizable("pair_shift", pairs_.shift);
+    ar.resizable("pair_force", pair_force_);
+    ar.resizable("pair_mass", pair_mass_);
+    ar.resizable("pair_sqrt_mass", pair_sqrt_mass_);
+    if constexpr (stores_history) {
+      static_assert(std::is_trivially_copyable_v<History> && sizeof(History) % sizeof(double) == 0,
+                    "a checkpointed History must be made of doubles");
+      constexpr std::size_t per = sizeof(History) / sizeof(double);
+      std::vector<double> flat(history_.size() * per);
+      if (!flat.empty()) std::memcpy(flat.data(), history_.data(), flat.size() * sizeof(double));
+      ar.resizable("history", flat);
+      if constexpr (Ar::loading) {
+        ar.require(flat.size() == pairs_.i.size() * per, "history", "must match the pair list");
+        history_.resize(pairs_.i.size());
+        if (!flat.empty())
+          std::memcpy(static_cast<void*>(history_.data()), flat.data(),
+                      flat.size() * sizeof(double));
+      }
+    }
+    ar("contact_virial", contact_virial_);
+    ar("deepest_ratio", deepest_.ratio);
+    ar("deepest_i", deepest_.i);
+    ar("deepest_j", deepest_.j);
+    if constexpr (Ar::loading) {
+      const std::size_t m = pairs_.i.size();
+      ar.require(pairs_.j.size() == m && pairs_.shift.size() == m && pair_force_.size() == m &&
+                     pair_mass_.size() == m && pair_sqrt_mass_.size() == m,
+                 "pair_j", "the pair arrays must have the same length");
+      for (std::size_t k = 0; k < m; ++k)
+        ar.require(pairs_.i[k] < pairs_.j[k] && pairs_.j[k] < p_.size() &&
+                       (k == 0 || pairs_.i[k - 1] < pairs_.i[k] ||
+                        (pairs_.i[k - 1] == pairs_.i[k] && pairs_.j[k - 1] < pairs_.j[k])),
+                   "pair_i",
+                   "pair " + std::to_string(k) + " names discs out of range or out of order");
+      ar.require(dt_ > 0.0, "dt", "must be positive");
     }
   }
 

@@ -115,6 +115,16 @@ class Controlled {
   /// Integral of L dt since construction: (0,1) is the shear strain gamma of a simple shear.
   const Mat2& accumulated_strain() const { return strain_; }
 
+  /// The cell's dynamic state, kept by checkpoints (io/archive.hpp).
+  template <class Ar>
+  void visit_state(Ar& ar) {
+    ar("h", h_);
+    ar("h_dot", h_dot_);
+    ar("strain", strain_);
+    ar("damping", control_.damping);
+    if constexpr (Ar::loading) update();
+  }
+
   int predict(double dt) {
     impose_strain_rates();
     h_ += dt * h_dot_;

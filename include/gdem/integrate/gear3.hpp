@@ -46,6 +46,17 @@ struct Gear3 {
   struct Data {
     std::vector<Vec2> a, b;  ///< acceleration and its time derivative
     [[no_unique_address]] std::conditional_t<Rotating, Angular, NoAngular> angular;
+
+    /// The derivatives a checkpoint must keep (io/archive.hpp).
+    template <class Ar>
+    void visit_state(Ar& ar) {
+      ar("a", a);
+      ar("b", b);
+      if constexpr (Rotating) {
+        ar("alpha", angular.alpha);
+        ar("beta", angular.beta);
+      }
+    }
   };
 
   template <bool R>

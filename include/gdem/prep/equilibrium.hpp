@@ -67,12 +67,14 @@ EquilibriumStatus equilibrium_status(const Sim& sim) {
 /// Steps `sim` (whose cell holds the stress targets) until `rule` holds or max_steps pass.
 /// At every check the cell's damping is reset to `cell_damping_ratio` of critical for the
 /// current contact network (`damp_cell`), and `observe(status)` is called (progress).
+/// A run resumed from a checkpoint continues from the status `from` it had there.
 template <class Sim, class Observer>
 EquilibriumStatus run_to_equilibrium(Sim& sim, const EquilibriumRule& rule,
-                                     double cell_damping_ratio, Observer&& observe) {
+                                     double cell_damping_ratio, Observer&& observe,
+                                     const EquilibriumStatus& from = {}) {
   if (rule.check_every == 0 || rule.hold == 0)
     throw std::invalid_argument("equilibrium rule: check_every and hold must be positive");
-  std::size_t steps = 0, passed = 0;
+  std::size_t steps = from.steps, passed = from.passed;
   EquilibriumStatus st;
   while (steps < rule.max_steps) {
     damp_cell(sim, cell_damping_ratio);

@@ -110,6 +110,7 @@ struct Protocol {
   std::size_t record_every_steps = 2000;  ///< time-series row interval outside shear
   double max_overlap = 0.1;        ///< a deeper overlap (of the smaller radius) stops the run
   bool allow_unstable_dt = false;  ///< run past the estimated stability limit (a warning only)
+  double checkpoint_every_seconds = 600.0;  ///< wall time between checkpoints (0: at every chance)
   std::vector<Stage> stages;
 };
 
@@ -324,6 +325,8 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
   p.dt_factor = root.number("dt_factor", p.dt_factor, 0.0, 1.0, true);
   p.max_overlap = root.number("max_overlap", p.max_overlap, 0.0, 1.0, true);
   p.allow_unstable_dt = root.boolean("allow_unstable_dt", p.allow_unstable_dt);
+  p.checkpoint_every_seconds =
+      root.number("checkpoint_every_seconds", p.checkpoint_every_seconds, 0.0, HUGE_VAL);
   p.record_every_steps = std::size_t(
       root.integer("record_every_steps", (long long)p.record_every_steps, 1, 1'000'000'000));
 

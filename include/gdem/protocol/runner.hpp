@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -22,6 +23,7 @@
 #include "gdem/prep/cell_damping.hpp"
 #include "gdem/prep/equilibrium.hpp"
 #include "gdem/prep/lattice.hpp"
+#include "gdem/protocol/checkpoint.hpp"
 #include "gdem/protocol/protocol.hpp"
 #include "gdem/protocol/state.hpp"
 #include "gdem/protocol/state_file.hpp"
@@ -43,19 +45,49 @@ inline State initial_state(const Protocol& p) {
 template <class Step, class Search>
 class Runner {
  public:
-  Runner(const Protocol& p, std::filesystem::path out) : p_(p), out_(std::move(out)) {}
+  /// `source` is the protocol's document and the directory its relative paths start from,
+  /// {"protocol": ..., "base_dir": ...}: given, the run writes checkpoints to
+  /// out/checkpoint.json (every `checkpoint_every_seconds`, at each stage's end, and when
+  /// SIGINT or SIGTERM asks it to stop: see stop_on_signals); null, it writes none.
+  Runner(const Protocol& p, std::filesystem::path out, nlohmann::json source = nullptr)
+      : p_(p), out_(std::move(out)), source_(std::move(source)) {}
 
   /// Runs every stage; returns the summary (also written to out/summary.json). Throws on
   /// errors. `converged()` tells whether every compression reached its equilibrium rule.
   nlohmann::json run(State state) {
     st_ = std::move(state);
     summary_ = {{"gdem", "0.1.0"}, {"stages", nlohmann::json::array()}};
-    for (std::size_t k = 0; k < p_.stages.size(); ++k) {
+    write_checkpoint(0, nullptr);
+    return run_from(0);
+  }
+
+  /// Continues the run a checkpoint (read_checkpoint) describes: the stages it finished are
+  /// not run again, the one it was in continues from the saved step, bit for bit.
+  nlohmann::json resume(const nlohmann::json& ck) {
+    const std::string where = checkpoint_path(out_).string() + ": $";
+    st_ = state_from_json(ck.at("state"), where + ".state");
+    summary_ = ck.at("summary");
+    const auto& k = ck.at("stage");
+    if (!k.is_number_unsigned() || k.get<std::size_t>() > p_.stages.size() ||
+        !summary_.is_object() || !summary_.contains("stages") || !summary_["stages"].is_array() ||
+        summary_["stages"].size() != k.get<std::size_t>())
+      throw io::InputError(where + ".stage", "does not match the protocol or the summary");
+    converged_ = ck.value("converged", true);
+    resume_ = ck.value("stage_state", nlohmann::json());
+    return run_from(k.get<std::size_t>());
+  }
+
+  bool converged() const { return converged_; }
+
+ private:
+  nlohmann::json run_from(std::size_t first) {
+    for (std::size_t k = first; k < p_.stages.size(); ++k) {
       const auto& stage = p_.stages[k];
       index_ = k;
       last_good_ = st_;
       last_good_step_ = 0;
-      const auto t0 = std::chrono::steady_clock::now();
+      wall_before_ = 0.0;
+      t0_ = std::chrono::steady_clock::now();
       nlohmann::json entry;
       try {
         entry = std::visit([&](const auto& spec) { return run_stage(stage, spec); }, stage.spec);
@@ -65,8 +97,8 @@ class Runner {
         throw std::runtime_error("stage '" + stage.name + "': " + e.what() +
                                  ". The last good state is in last_good_state.json");
       }
-      const double wall =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      resume_ = nullptr;
+      const double wall = stage_wall();
       const double steps = entry.value("steps", 0.0);
       entry["name"] = stage.name;
       entry["type"] = stage.type;
@@ -74,17 +106,93 @@ class Runner {
       entry["particle_steps_per_second"] = wall > 0.0 ? steps * double(st_.size()) / wall : 0.0;
       summary_["stages"].push_back(entry);
       io::write_atomically(out_ / "summary.json", summary_.dump(2) + "\n");
+      write_checkpoint(k + 1, nullptr);
+      if (const int sig = stop_requested())
+        throw Interrupted(sig, "stopped after stage '" + stage.name + "'");
     }
     write_state(out_ / "state.json", st_);
     summary_["final_state"] = "state.json";
     summary_["converged"] = converged_;
     io::write_atomically(out_ / "summary.json", summary_.dump(2) + "\n");
+    std::filesystem::remove(checkpoint_path(out_));
     return summary_;
   }
 
-  bool converged() const { return converged_; }
+  double stage_wall() const {
+    return wall_before_ +
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  }
 
- private:
+  // The checkpoint: the protocol, the stage to continue, the summary so far, the state at
+  // that stage's start and, inside a stage, what it needs to go on (`stage_state`).
+  void write_checkpoint(std::size_t stage, nlohmann::json stage_state) {
+    if (source_.is_null()) return;
+    const nlohmann::json ck = {{"format", "gdem-checkpoint"},
+                               {"version", 1},
+                               {"protocol", source_.at("protocol")},
+                               {"base_dir", source_.at("base_dir")},
+                               {"stage", stage},
+                               {"summary", summary_},
+                               {"converged", converged_},
+                               {"state", to_json(st_)},
+                               {"stage_state", std::move(stage_state)}};
+    io::write_atomically(checkpoint_path(out_), ck.dump() + "\n");
+    last_checkpoint_ = std::chrono::steady_clock::now();
+  }
+
+  // A point of a stage's loop where its whole state is `sim`, `ts` and what `loop()`
+  // returns: writes a checkpoint there if one is due or a signal asked the run to stop
+  // (then throws Interrupted).
+  template <class S, class Loop>
+  void safe_point(S& sim, const TimeSeries& ts, const Stage& stage, Loop&& loop) {
+    const int sig = stop_requested();
+    const double since =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_).count();
+    if (source_.is_null() || (sig == 0 && since < p_.checkpoint_every_seconds)) return;
+    io::SaveArchive ar;
+    sim.visit_state(ar);
+    write_checkpoint(index_, {{"simulation", ar.json()},
+                              {"series", ts.to_json()},
+                              {"loop", loop()},
+                              {"wall_seconds", stage_wall()}});
+    if (sig)
+      throw Interrupted(
+          sig, "stopped in stage '" + stage.name + "' at step " + std::to_string(sim.steps()));
+  }
+
+  // On a resumed run's first stage: loads the simulation and the time series the checkpoint
+  // saved and returns its loop state; otherwise (a fresh stage) returns nothing.
+  template <class S>
+  std::optional<nlohmann::json> resume_into(S& sim, TimeSeries& ts) {
+    if (resume_.is_null()) return std::nullopt;
+    const std::string where = checkpoint_path(out_).string() + ": $.stage_state";
+    if (!resume_.is_object() || !resume_.contains("simulation") || !resume_.contains("series") ||
+        !resume_.contains("loop") || !resume_.value("wall_seconds", nlohmann::json()).is_number())
+      throw io::InputError(where, "must hold simulation, series, loop and wall_seconds");
+    io::LoadArchive ar(resume_["simulation"], where + ".simulation");
+    sim.visit_state(ar);
+    ts = TimeSeries::from_json(resume_["series"], where + ".series");
+    wall_before_ = resume_["wall_seconds"].get<double>();
+    nlohmann::json loop = std::move(resume_["loop"]);
+    resume_ = nullptr;
+    last_good_ = st_;
+    capture(sim, last_good_);
+    last_good_.time = st_.time + sim.time();
+    last_good_step_ = sim.steps();
+    return loop;
+  }
+
+  // A value of a resumed loop state, checked.
+  template <class T>
+  T loop_value(const nlohmann::json& loop, const char* key) const {
+    try {
+      return loop.at(key).get<T>();
+    } catch (const nlohmann::json::exception&) {
+      throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop." + key,
+                           "is missing or has the wrong type");
+    }
+  }
+
   template <class Law, class Cell>
   using Sim = Simulation<Law, Step, Cell, Search>;
 
@@ -215,14 +323,24 @@ class Runner {
       const double d = mean_diameter();
       const double target = k.energy * p_.model.sigma0 * d * d * double(p.size());
       std::mt19937_64 rng(k.seed);
-      prep::random_velocities(p, target, rng);
-      sim.restart();
       std::vector<double> path(p.size(), 0.0);
       TimeSeries ts;
       io::Progress progress(stage.name);
       const double area = sim.cell().area();
       std::size_t redraws = 1;
       double done = 0.0;
+      if (const auto loop = resume_into(sim, ts)) {
+        path = loop_value<std::vector<double>>(*loop, "path");
+        if (path.size() != p.size())
+          throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.path",
+                               "must hold one value per disc");
+        std::istringstream(loop_value<std::string>(*loop, "rng")) >> rng;
+        redraws = loop_value<std::size_t>(*loop, "redraws");
+        done = loop_value<double>(*loop, "done");
+      } else {
+        prep::random_velocities(p, target, rng);
+        sim.restart();
+      }
       while (done < 1.0) {
         if (sim.steps() >= k.max_steps)
           throw std::runtime_error("shake '" + stage.name +
@@ -246,6 +364,12 @@ class Runner {
         std::snprintf(m, sizeof m, "min distance %.1f of %g diameters", done * k.diameters,
                       k.diameters);
         progress.update(std::min(done, 1.0), sim.steps(), m);
+        safe_point(sim, ts, stage, [&] {
+          std::ostringstream r;
+          r << rng;
+          return nlohmann::json{
+              {"path", path}, {"rng", r.str()}, {"redraws", redraws}, {"done", done}};
+        });
       }
       progress.finish();
       for (auto& v : p.v) v.setZero();
@@ -269,8 +393,15 @@ class Runner {
       io::Progress progress(stage.name);
       const double area = sim.cell().area();
       std::size_t last_row = 0;
+      prep::EquilibriumStatus from;
+      if (const auto loop = resume_into(sim, ts)) {
+        last_row = loop_value<std::size_t>(*loop, "last_row");
+        from.steps = loop_value<std::size_t>(*loop, "steps");
+        from.passed = loop_value<std::size_t>(*loop, "passed");
+      }
       const auto st = prep::run_to_equilibrium(
-          sim, c.rule, c.cell.damping_ratio, [&](const prep::EquilibriumStatus& s) {
+          sim, c.rule, c.cell.damping_ratio,
+          [&](const prep::EquilibriumStatus& s) {
             guard(sim, stage);
             if (s.steps - last_row >= p_.record_every_steps) {
               ts.add(row(sim, 0.0, area, c.sigma0));
@@ -280,7 +411,13 @@ class Runner {
             std::snprintf(m, sizeof m, "p/sigma0 %.5f  e %.4f  Ek %.1e  unbalanced %.1e",
                           s.pressure / c.sigma0, s.void_ratio, s.kinetic, s.unbalanced);
             progress.update(-1.0, s.steps, m);
-          });
+            if (!s.converged)
+              safe_point(sim, ts, stage, [&] {
+                return nlohmann::json{
+                    {"last_row", last_row}, {"steps", s.steps}, {"passed", s.passed}};
+              });
+          },
+          from);
       progress.finish();
       out = finish(sim, ts, 0.0, area, c.sigma0, stage.name);
       out["converged"] = st.converged;
@@ -343,7 +480,12 @@ class Runner {
           std::max<std::size_t>(1, std::size_t(std::ceil(h.record_every / (gamma_dot * sim.dt()))));
       auto gamma = [&] { return sim.cell().accumulated_strain()(0, 1); };
       double peak = -1e300, gamma_peak = 0.0;
-      ts.add(row(sim, 0.0, area, h.sigma_n));
+      if (const auto loop = resume_into(sim, ts)) {
+        peak = loop_value<double>(*loop, "peak");
+        gamma_peak = loop_value<double>(*loop, "gamma_at_peak");
+      } else {
+        ts.add(row(sim, 0.0, area, h.sigma_n));
+      }
       while (gamma() < h.gamma_max) {
         const auto left = std::size_t(std::ceil((h.gamma_max - gamma()) / (gamma_dot * sim.dt())));
         for (std::size_t n = std::min(per_row, std::max<std::size_t>(left, 1)); n > 0;) {
@@ -363,6 +505,9 @@ class Runner {
         std::snprintf(m, sizeof m, "gamma %.4f  tau/sigma_n %.4f  eps_v %.5f", r.gamma,
                       r.tau_over_sigma_n, r.eps_v);
         progress.update(std::min(1.0, r.gamma / h.gamma_max), sim.steps(), m);
+        safe_point(sim, ts, stage, [&] {
+          return nlohmann::json{{"peak", peak}, {"gamma_at_peak", gamma_peak}};
+        });
       }
       progress.finish();
       const double g = gamma();
@@ -385,6 +530,10 @@ class Runner {
 
   const Protocol& p_;
   std::filesystem::path out_;
+  nlohmann::json source_;
+  nlohmann::json resume_;  ///< the checkpoint's stage_state until the stage resumes from it
+  std::chrono::steady_clock::time_point t0_, last_checkpoint_ = std::chrono::steady_clock::now();
+  double wall_before_ = 0.0;  ///< wall seconds the stage ran before the checkpoint resumed
   State st_;
   nlohmann::json summary_;
   std::size_t index_ = 0;
@@ -393,12 +542,15 @@ class Runner {
   bool converged_ = true;
 };
 
-/// Runs `p` with the integrator and neighbour search it names.
+/// Runs `p` with the integrator and neighbour search it names. With `source` (see Runner)
+/// the run writes checkpoints; with `checkpoint` (read_checkpoint) it continues that one.
 inline nlohmann::json run_protocol(const Protocol& p, State initial,
-                                   const std::filesystem::path& out, bool& converged) {
+                                   const std::filesystem::path& out, bool& converged,
+                                   const nlohmann::json& source = nullptr,
+                                   const nlohmann::json* checkpoint = nullptr) {
   auto go = [&](auto step, auto search) {
-    Runner<decltype(step), decltype(search)> r(p, out);
-    auto s = r.run(std::move(initial));
+    Runner<decltype(step), decltype(search)> r(p, out, source);
+    auto s = checkpoint ? r.resume(*checkpoint) : r.run(std::move(initial));
     converged = r.converged();
     return s;
   };

@@ -4,11 +4,13 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "gdem/io/atomic_file.hpp"
+#include "gdem/io/json_reader.hpp"
 #include "gdem/measure/coordination.hpp"
 #include "gdem/measure/energy.hpp"
 #include "gdem/measure/stress.hpp"
@@ -69,6 +71,38 @@ class TimeSeries {
     ++rows_;
   }
   std::size_t rows() const { return rows_; }
+
+  /// The rows so far, for a checkpoint, and back (`where` names the JSON path in errors).
+  nlohmann::json to_json() const {
+    const Row& r = last_;
+    return {{"csv", body_},
+            {"rows", rows_},
+            {"last",
+             {r.step, r.time, r.gamma, r.sxx, r.syy, r.sxy, r.pressure, r.tau_over_sigma_n,
+              r.void_ratio, r.eps_v, r.contacts, r.z, r.z_star, r.rattler_fraction,
+              r.kinetic_energy, r.unbalanced}}};
+  }
+  static TimeSeries from_json(const nlohmann::json& j, const std::string& where) {
+    TimeSeries ts;
+    try {
+      ts.body_ = j.at("csv").get<std::string>();
+      ts.rows_ = j.at("rows").get<std::size_t>();
+      const auto& l = j.at("last");
+      if (!l.is_array() || l.size() != 16) throw std::runtime_error("16 values in \"last\"");
+      Row& r = ts.last_;
+      r.step = l[0].get<std::size_t>();
+      double* d[] = {
+          &r.time,       &r.gamma, &r.sxx, &r.syy, &r.sxy, &r.pressure, &r.tau_over_sigma_n,
+          &r.void_ratio, &r.eps_v};
+      for (std::size_t k = 0; k < 9; ++k) *d[k] = l[k + 1].get<double>();
+      r.contacts = l[10].get<std::size_t>();
+      double* e[] = {&r.z, &r.z_star, &r.rattler_fraction, &r.kinetic_energy, &r.unbalanced};
+      for (std::size_t k = 0; k < 5; ++k) *e[k] = l[k + 11].get<double>();
+    } catch (const std::exception& e) {
+      throw io::InputError(where, std::string("not a time series: ") + e.what());
+    }
+    return ts;
+  }
   const Row& last() const { return last_; }
   void write(const std::filesystem::path& path) const {
     io::write_atomically(path,

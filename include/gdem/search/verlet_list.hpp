@@ -30,6 +30,16 @@ class VerletList {
   void invalidate() { valid_ = false; }
   std::size_t builds() const { return builds_; }
 
+  /// The reference of the displacement criterion, kept by checkpoints (io/archive.hpp).
+  template <class Ar>
+  void visit_state(Ar& ar) {
+    ar("s_build", s_build_);
+    ar("h_build_inv", h_build_inv_);
+    ar("r_max", r_max_);
+    ar("valid", valid_);
+    ar("builds", builds_);
+  }
+
   bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
     if (!valid_ || s.size() != s_build_.size()) return true;
     const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();

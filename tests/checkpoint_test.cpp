@@ -1,0 +1,101 @@
+// Checkpoints: a simulation's dynamic state saved with SaveArchive and loaded with
+// LoadArchive into a simulation built from the same start continues the run bit for bit;
+// damaged state is refused with the JSON path of the fault. (The whole-run test, SIGKILL at
+// random points and --resume, is tests/cli/kill_resume.py.)
+#define BOOST_TEST_MODULE checkpoint
+#include <boost/test/unit_test.hpp>
+
+#include "gdem/catalogue.hpp"
+#include "gdem/cell/controlled.hpp"
+#include "gdem/io/archive.hpp"
+#include "support.hpp"
+
+using namespace gdem;
+
+namespace {
+
+// A dense, moving frictional sample in simple shear at constant sigma_yy (every kind of
+// state: spins, springs, cell rates, remaps, Verlet-list references).
+template <class Step>
+auto sheared_sample() {
+  auto p = test::random_discs<true>(100, 0.4, 0.6, 11, 0.05);
+  const double side = test::side_for_void_ratio(p, 0.2);
+  contact::LinearFrictional law({{1e4, 0.5}, {1.0, 0.5, 0.0}});
+  cell::Controlled cell(test::square(side), cell::Control::simple_shear(0.05, 200.0, 5.0));
+  const double dt = 0.02 * std::sqrt(pi * 0.16 / 1e4);
+  return Simulation<contact::LinearFrictional, Step, cell::Controlled, search::VerletList>(
+      law, cell, search::VerletList(0.05), p, dt);
+}
+
+template <class Sim>
+void require_identical(const Sim& a, const Sim& b) {
+  BOOST_REQUIRE_EQUAL(a.steps(), b.steps());
+  for (std::size_t i = 0; i < a.particles().size(); ++i) {
+    BOOST_REQUIRE(a.particles().s[i] == b.particles().s[i]);
+    BOOST_REQUIRE(a.particles().v[i] == b.particles().v[i]);
+    BOOST_REQUIRE(a.particles().angular.omega[i] == b.particles().angular.omega[i]);
+  }
+  BOOST_REQUIRE(a.cell().h() == b.cell().h());
+  BOOST_REQUIRE(a.stress() == b.stress());
+  BOOST_REQUIRE_EQUAL(a.pairs().size(), b.pairs().size());
+  for (std::size_t k = 0; k < a.pairs().size(); ++k)
+    BOOST_REQUIRE_EQUAL(a.history()[k].u, b.history()[k].u);
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE_TEMPLATE(saved_state_continues_bit_for_bit, Step, test::Steppers) {
+  auto run = sheared_sample<Step>();
+  run.run(3000);
+  io::SaveArchive save;
+  run.visit_state(save);
+  // Round trip through text, as a checkpoint file does.
+  const auto text = save.json().dump();
+  auto resumed = sheared_sample<Step>();
+  const auto doc = nlohmann::json::parse(text);
+  io::LoadArchive load(doc, "$");
+  resumed.visit_state(load);
+  require_identical(run, resumed);
+  run.run(3000);
+  resumed.run(3000);
+  require_identical(run, resumed);
+  // The test is not vacuous: the run sheared, touched and slid.
+  BOOST_TEST(run.cell().accumulated_strain()(0, 1) > 0.0);
+  std::size_t springs = 0;
+  for (const auto& h : run.history()) springs += h.u != 0.0;
+  BOOST_TEST(springs > 20u);
+  BOOST_TEST_MESSAGE(Step::order << ": " << run.pairs().size() << " pairs, " << springs
+                                 << " springs, state of " << text.size() << " bytes");
+}
+
+BOOST_AUTO_TEST_CASE(damaged_state_is_refused_with_its_path) {
+  auto sim = sheared_sample<integrate::Gear3>();
+  sim.run(200);
+  io::SaveArchive save;
+  sim.visit_state(save);
+  auto expect_error = [&](nlohmann::json doc, const std::string& where) {
+    auto target = sheared_sample<integrate::Gear3>();
+    io::LoadArchive load(doc, "$");
+    try {
+      target.visit_state(load);
+      BOOST_ERROR("damaged state accepted: " << where);
+    } catch (const io::InputError& e) {
+      BOOST_TEST(e.path() == where, e.what());
+    }
+  };
+  auto truncated = save.json();
+  truncated["v"].erase(truncated["v"].size() - 1);
+  expect_error(truncated, "$.v");
+  auto missing = save.json();
+  missing["stepper"].erase("b");
+  expect_error(missing, "$.stepper.b");
+  auto swapped = save.json();
+  std::swap(swapped["pair_i"][0], swapped["pair_j"][0]);
+  expect_error(swapped, "$.pair_i");
+  auto text = save.json();
+  text["cell"]["h"][0] = "wide";
+  expect_error(text, "$.cell.h[0]");
+  auto history = save.json();
+  history["history"].push_back(0.0);
+  expect_error(history, "$.history");
+}
