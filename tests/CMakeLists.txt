@@ -18,6 +18,7 @@ gdem_test(measure_test measure_test.cpp)
 gdem_test(traits_test traits_test.cpp)
 gdem_test(protocol_test protocol_test.cpp)
 gdem_test(checkpoint_test checkpoint_test.cpp)
+gdem_test(io_test io_test.cpp)
 # Numerical accuracy and physics tests, apart from the unit tests.
 gdem_test(collision_test accuracy/collision_test.cpp)
 gdem_test(convergence_test accuracy/convergence_test.cpp)

@@ -92,6 +92,7 @@ struct ShearStage {
 };
 struct SaveStage {
   std::string file = "state.json";
+  std::string format = "gdem";  ///< "gdem" (JSON state) or "lammps" (data file, "state.data")
 };
 
 struct Stage {
@@ -111,6 +112,7 @@ struct Protocol {
   double max_overlap = 0.1;        ///< a deeper overlap (of the smaller radius) stops the run
   bool allow_unstable_dt = false;  ///< run past the estimated stability limit (a warning only)
   double checkpoint_every_seconds = 600.0;  ///< wall time between checkpoints (0: at every chance)
+  std::size_t snapshot_every_steps = 0;     ///< VTK snapshot interval (0: none)
   std::vector<Stage> stages;
 };
 
@@ -208,9 +210,13 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     st.spec = h;
   } else {
     SaveStage v;
+    v.format = s.string("format", v.format, {"gdem", "lammps"});
+    if (v.format == "lammps") v.file = "state.data";
     v.file = s.string("file", v.file);
     const bool reserved = v.file == "summary.json" || v.file == "state.json" ||
                           v.file == "last_good_state.json" || v.file == "log.txt" ||
+                          v.file == "checkpoint.json" || v.file == "snapshots" ||
+                          v.file == "discs.pvd" || v.file == "contacts.pvd" ||
                           (v.file.size() > 4 && v.file.substr(v.file.size() - 4) == ".csv");
     if (!plain_name(v.file) || reserved)
       io::JsonObject::fail(s.path_of("file"),
@@ -327,6 +333,8 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
   p.allow_unstable_dt = root.boolean("allow_unstable_dt", p.allow_unstable_dt);
   p.checkpoint_every_seconds =
       root.number("checkpoint_every_seconds", p.checkpoint_every_seconds, 0.0, HUGE_VAL);
+  p.snapshot_every_steps = std::size_t(
+      root.integer("snapshot_every_steps", (long long)p.snapshot_every_steps, 0, 1'000'000'000));
   p.record_every_steps = std::size_t(
       root.integer("record_every_steps", (long long)p.record_every_steps, 1, 1'000'000'000));
 

@@ -18,12 +18,14 @@
 #include "gdem/catalogue.hpp"
 #include "gdem/io/atomic_file.hpp"
 #include "gdem/io/progress.hpp"
+#include "gdem/io/vtk.hpp"
 #include "gdem/measure/inertial_number.hpp"
 #include "gdem/prep/agitate.hpp"
 #include "gdem/prep/cell_damping.hpp"
 #include "gdem/prep/equilibrium.hpp"
 #include "gdem/prep/lattice.hpp"
 #include "gdem/protocol/checkpoint.hpp"
+#include "gdem/protocol/lammps_data.hpp"
 #include "gdem/protocol/protocol.hpp"
 #include "gdem/protocol/state.hpp"
 #include "gdem/protocol/state_file.hpp"
@@ -73,6 +75,12 @@ class Runner {
         summary_["stages"].size() != k.get<std::size_t>())
       throw io::InputError(where + ".stage", "does not match the protocol or the summary");
     converged_ = ck.value("converged", true);
+    snapshots_.clear();
+    for (const auto& s : ck.value("snapshots", nlohmann::json::array())) {
+      if (!s.is_array() || s.size() != 2 || !s[0].is_number() || !s[1].is_string())
+        throw io::InputError(where + ".snapshots", "expected [[time, name]...]");
+      snapshots_.push_back({s[0].get<double>(), s[1].get<std::string>()});
+    }
     resume_ = ck.value("stage_state", nlohmann::json());
     return run_from(k.get<std::size_t>());
   }
@@ -87,6 +95,7 @@ class Runner {
       last_good_ = st_;
       last_good_step_ = 0;
       wall_before_ = 0.0;
+      next_snapshot_ = p_.snapshot_every_steps;
       t0_ = std::chrono::steady_clock::now();
       nlohmann::json entry;
       try {
@@ -135,6 +144,7 @@ class Runner {
                                {"summary", summary_},
                                {"converged", converged_},
                                {"state", to_json(st_)},
+                               {"snapshots", snapshot_list()},
                                {"stage_state", std::move(stage_state)}};
     io::write_atomically(checkpoint_path(out_), ck.dump() + "\n");
     last_checkpoint_ = std::chrono::steady_clock::now();
@@ -145,6 +155,7 @@ class Runner {
   // (then throws Interrupted).
   template <class S, class Loop>
   void safe_point(S& sim, const TimeSeries& ts, const Stage& stage, Loop&& loop) {
+    if (p_.snapshot_every_steps && sim.steps() >= next_snapshot_) snapshot(sim, stage);
     const int sig = stop_requested();
     const double since =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_).count();
@@ -179,7 +190,40 @@ class Runner {
     capture(sim, last_good_);
     last_good_.time = st_.time + sim.time();
     last_good_step_ = sim.steps();
+    if (const auto every = p_.snapshot_every_steps)
+      next_snapshot_ = (sim.steps() / every + 1) * every;
     return loop;
+  }
+
+  // VTK snapshots: snapshots/<stage index>-<stage>-<step>-{discs,contacts}.vtp, listed in
+  // time by discs.pvd and contacts.pvd (ParaView opens these).
+  template <class S>
+  void snapshot(const S& sim, const Stage& stage) {
+    char step[32];
+    std::snprintf(step, sizeof step, "%010zu", sim.steps());
+    const std::string base = std::to_string(index_) + "-" + stage.name + "-" + step;
+    const auto dir = out_ / "snapshots";
+    std::filesystem::create_directories(dir);
+    io::write_atomically(dir / (base + "-discs.vtp"), io::vtk_discs(sim));
+    io::write_atomically(dir / (base + "-contacts.vtp"), io::vtk_contacts(sim));
+    const double time = st_.time + sim.time();
+    if (!snapshots_.empty() && snapshots_.back().file == base)
+      snapshots_.back().time = time;
+    else
+      snapshots_.push_back({time, base});
+    for (const char* kind : {"discs", "contacts"}) {
+      std::vector<io::Snapshot> files;
+      for (const auto& s : snapshots_)
+        files.push_back({s.time, "snapshots/" + s.file + "-" + kind + ".vtp"});
+      io::write_atomically(out_ / (std::string(kind) + ".pvd"), io::vtk_collection(files));
+    }
+    if (const auto every = p_.snapshot_every_steps)
+      next_snapshot_ = (sim.steps() / every + 1) * every;
+  }
+  nlohmann::json snapshot_list() const {
+    nlohmann::json l = nlohmann::json::array();
+    for (const auto& s : snapshots_) l.push_back({s.time, s.file});
+    return l;
   }
 
   // A value of a resumed loop state, checked.
@@ -278,6 +322,7 @@ class Runner {
                         const std::string& name) {
     ts.add(row(sim, gamma, area_ref, sigma_n));
     ts.write(csv_path(name));
+    if (p_.snapshot_every_steps) snapshot(sim, p_.stages[index_]);
     nlohmann::json e = summary_measures(ts.last());
     e["steps"] = sim.steps();
     e["time"] = sim.time();
@@ -524,8 +569,11 @@ class Runner {
   }
 
   nlohmann::json run_stage(const Stage&, const SaveStage& s) {
-    write_state(out_ / s.file, st_);
-    return {{"steps", 0}, {"time", 0.0}, {"file", s.file}};
+    if (s.format == "lammps")
+      write_lammps_data(out_ / s.file, st_);
+    else
+      write_state(out_ / s.file, st_);
+    return {{"steps", 0}, {"time", 0.0}, {"file", s.file}, {"format", s.format}};
   }
 
   const Protocol& p_;
@@ -534,6 +582,8 @@ class Runner {
   nlohmann::json resume_;  ///< the checkpoint's stage_state until the stage resumes from it
   std::chrono::steady_clock::time_point t0_, last_checkpoint_ = std::chrono::steady_clock::now();
   double wall_before_ = 0.0;  ///< wall seconds the stage ran before the checkpoint resumed
+  std::size_t next_snapshot_ = 0;
+  std::vector<io::Snapshot> snapshots_;  ///< times and base names of the VTK snapshots
   State st_;
   nlohmann::json summary_;
   std::size_t index_ = 0;

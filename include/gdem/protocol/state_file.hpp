@@ -1,6 +1,7 @@
 // The state file: a State as JSON, exact (doubles round-trip), validated on reading.
 #pragma once
 
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 
 #include "gdem/io/atomic_file.hpp"
 #include "gdem/io/json_reader.hpp"
+#include "gdem/protocol/lammps_data.hpp"
 #include "gdem/protocol/state.hpp"
 
 namespace gdem::protocol {
@@ -124,7 +126,17 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
   return st;
 }
 
+/// Reads a state file: gdem's JSON state, or a LAMMPS data file (protocol/lammps_data.hpp),
+/// told apart by their first character ('{' for JSON).
 inline State read_state(const std::filesystem::path& path) {
+  {
+    std::ifstream in(path);
+    if (!in) throw io::InputError(path.string(), "cannot open the state file");
+    char c = ' ';
+    while (in.get(c) && std::isspace(static_cast<unsigned char>(c))) {
+    }
+    if (in && c != '{') return read_lammps_data(path);
+  }
   const auto j = io::read_json_file(path.string(), "state file");
   return state_from_json(j, path.string() + ":$");
 }
