@@ -28,6 +28,19 @@ if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
   if(GDEM_NATIVE)
     add_compile_options(-march=native)
   endif()
+  # Sanitizers for the tests and examples (scripts/test runs the suite with
+  # GDEM_SANITIZE=address,undefined); any report fails the run.
+  set(GDEM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+  if(GDEM_SANITIZE)
+    add_compile_options(-fsanitize=${GDEM_SANITIZE} -fno-sanitize-recover=all
+                        -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=${GDEM_SANITIZE})
+  endif()
+  # libFuzzer targets for the protocol parser and the state readers (clang only).
+  option(GDEM_BUILD_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+  if(GDEM_BUILD_FUZZ)
+    add_subdirectory(tests/fuzz)
+  endif()
 
   add_subdirectory(examples)
   if(GDEM_BUILD_TESTS)

@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "gdem/catalogue.hpp"
+#include "gdem/core/minimum_image.hpp"
+#include "gdem/io/atomic_file.hpp"
 #include "gdem/measure/coordination.hpp"
 #include "gdem/measure/inertial_number.hpp"
 #include "gdem/measure/void_ratio.hpp"
@@ -20,7 +22,7 @@ using namespace gdem;
 namespace {
 
 struct Options {
-  std::string state;
+  std::string state, dump;
   int tile = 1;
   std::string law = "frictional", integrator = "velocity_verlet", search = "verlet", cell = "fixed";
   long steps = 2000;
@@ -34,9 +36,11 @@ struct Options {
       "%s\nusage: gdem-bench --state FILE [--tile K] [--law frictional|frictionless]\n"
       "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
       "  [--cell fixed|shear] [--steps S] [--threads 1] [--mu MU] [--kappa K] [--zeta Z]\n"
-      "  [--dt-factor F] [--skin D] [--inertial-number I]\n"
-      "Runs S steps from the state (tiled K x K: N K^2 discs, the same packing) and prints\n"
-      "{particle_steps_per_second, steps, wall_seconds, contacts, peak_rss_mb, ...}.\n",
+      "  [--dt-factor F] [--skin D] [--inertial-number I] [--dump FILE]\n"
+      "Runs S steps from the state (a gdem state or a LAMMPS data file; tiled K x K: N K^2\n"
+      "discs, the same packing) and prints {particle_steps_per_second, steps, wall_seconds,\n"
+      "contacts, peak_rss_mb, ...}. --dump FILE first writes, from a separate run, the forces\n"
+      "and torques after step 1 and the positions after step 100 (JSON, for comparisons).\n",
       why.c_str());
   std::exit(2);
 }
@@ -56,6 +60,8 @@ Options parse(int argc, char** argv) {
     };
     if (a == "--state")
       o.state = v;
+    else if (a == "--dump")
+      o.dump = v;
     else if (a == "--tile")
       o.tile = int(num());
     else if (a == "--law")
@@ -126,8 +132,41 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
   double r_min = 1e300;
   for (double r : st.radius) r_min = std::min(r_min, r);
   const double dt = o.dt_factor * std::sqrt(st.density * pi * r_min * r_min / o.kappa);
-  Simulation<Law, Step, Cell, Search> sim(Law(prm), std::move(cell), std::move(search),
-                                          protocol::to_particles<Law::produces_torque>(st), dt);
+  using Sim = Simulation<Law, Step, Cell, Search>;
+  if (!o.dump.empty()) {
+    // Forces after the first step and positions after the hundredth, from the state.
+    Sim check(Law(prm), cell, search, protocol::to_particles<Law::produces_torque>(st), dt);
+    check.step();
+    nlohmann::json d;
+    std::vector<double> fx, fy, tq, x, y;
+    const auto& p = check.particles();
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      fx.push_back(p.f[i].x());
+      fy.push_back(p.f[i].y());
+      if constexpr (Sim::rotating) tq.push_back(p.angular.torque[i]);
+    }
+    std::vector<double> scale(p.size(), 0.0);  // sum of |contact force| per disc
+    check.for_each_contact([&](std::size_t i, std::size_t j, const Vec2&, const Vec2& f) {
+      scale[i] += f.norm();
+      scale[j] += f.norm();
+    });
+    d["step1"] = {{"fx", fx},
+                  {"fy", fy},
+                  {"torque", tq},
+                  {"force_scale", scale},
+                  {"contacts", measure::coordination(check).contacts}};
+    check.run(99);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Vec2 r = check.cell().h() * Vec2(wrap_unit(p.s[i].x()), wrap_unit(p.s[i].y()));
+      x.push_back(r.x());
+      y.push_back(r.y());
+    }
+    d["step100"] = {{"x", x}, {"y", y}};
+    d["dt"] = dt;
+    io::write_atomically(o.dump, d.dump() + "\n");
+  }
+  Sim sim(Law(prm), std::move(cell), std::move(search),
+          protocol::to_particles<Law::produces_torque>(st), dt);
   sim.run(std::size_t(std::min<long>(o.steps / 10 + 1, 200)));  // warm up
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(std::size_t(o.steps));
@@ -143,7 +182,8 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
           {"integrator", o.integrator},
           {"search", o.search},
           {"cell", o.cell},
-          {"threads", o.threads}};
+          {"threads", o.threads},
+          {"dt", dt}};
 }
 
 template <class Law, class Step>

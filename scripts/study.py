@@ -74,6 +74,72 @@ def table(out, names):
     return "\n".join(rows)
 
 
+def levels(runs, names):
+    """The runs grouped by dependency depth: level 0 needs nothing, level k the level k-1."""
+    def depth(n):
+        return 0 if not after(runs[n]) else 1 + depth(after(runs[n]))
+    out = {}
+    for n in names:
+        out.setdefault(depth(n), []).append(n)
+    return [sorted(out[k]) for k in sorted(out)]
+
+
+def write_slurm(folder, runs, names, size, out, binary, a):
+    """A Slurm campaign: one job array per dependency level (one task per protocol, each
+    running gdem-run in its own directory OUT/NAME and resuming it if it was interrupted),
+    chained with afterany dependencies, and submit.sh to submit them in order."""
+    os.makedirs(folder, exist_ok=True)
+    study = os.path.abspath(__file__)
+    submit = ["#!/usr/bin/env bash",
+              f"# Submits the {size} study ({len(names)} runs) to Slurm; outputs in {out}.",
+              "# Resumable: submit again after a failure or a time-out, finished runs are skipped",
+              "# and interrupted ones continue from their checkpoints.",
+              "set -euo pipefail", 'cd "$(dirname "$0")"', f"mkdir -p {out}", "dep="]
+    for k, group in enumerate(levels(runs, names)):
+        script = f"level-{k}.sbatch"
+        lines = ["#!/usr/bin/env bash",
+                 f"#SBATCH --job-name=gdem-{size}-{k}",
+                 f"#SBATCH --array=0-{len(group) - 1}",
+                 "#SBATCH --ntasks=1",
+                 "#SBATCH --cpus-per-task=1",
+                 f"#SBATCH --time={a.slurm_time}",
+                 # SIGTERM two minutes before the limit: gdem-run writes its checkpoint.
+                 "#SBATCH --signal=B:TERM@120",
+                 f"#SBATCH --output={out}/slurm-%x-%a.log"]
+        if a.slurm_partition:
+            lines.append(f"#SBATCH --partition={a.slurm_partition}")
+        lines += ["set -euo pipefail",
+                  "names=(" + " ".join(group) + ")",
+                  'name="${names[$SLURM_ARRAY_TASK_ID]}"',
+                  f'exec python3 {study} {size} --bin {binary} --out {out} --task "$name"']
+        with open(os.path.join(folder, script), "w") as f:
+            f.write("\n".join(lines) + "\n")
+        flag = '${dep:+--dependency=afterany:$dep}'
+        submit.append(f"dep=$(sbatch --parsable {flag} {script})")
+        submit.append(f'echo "level {k}: {len(group)} runs, job $dep"')
+    path = os.path.join(folder, "submit.sh")
+    with open(path, "w") as f:
+        f.write("\n".join(submit) + "\n")
+    os.chmod(path, 0o755)
+    print(f"study: Slurm campaign in {folder}: {len(names)} runs; submit with {path}",
+          file=sys.stderr)
+
+
+def run_task(binary, root, out, runs, name):
+    """One run, in place of this process (Slurm's signals reach gdem-run): skipped if
+    complete, refused if the run it starts after is not, resumed if interrupted."""
+    if complete(out, name):
+        print(f"study: {name} is complete in {out}", file=sys.stderr)
+        sys.exit(0)
+    dep = after(runs[name])
+    if dep and not complete(out, dep):
+        sys.exit(f"study: {name} starts after {dep}, which is not complete in {out}")
+    run_dir = os.path.join(out, name)
+    os.makedirs(run_dir, exist_ok=True)
+    cmd = command(binary, os.path.join(root, name + ".json"), run_dir)
+    os.execv(cmd[0], cmd)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("size", choices=["quick", "full"])
@@ -81,10 +147,19 @@ def main():
     ap.add_argument("--bin", required=True)
     ap.add_argument("--out", default=None)
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--slurm", metavar="DIR", help="write a Slurm campaign into DIR instead of running")
+    ap.add_argument("--slurm-time", default="24:00:00", help="time limit per run (Slurm format)")
+    ap.add_argument("--slurm-partition", default="")
+    ap.add_argument("--task", metavar="NAME", help=argparse.SUPPRESS)  # one run (Slurm task)
     a = ap.parse_args()
     root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "examples", "paper", a.size)
+    root = os.path.abspath(root)
     out = os.path.abspath(a.out or os.path.join("out", "paper-" + a.size))
     runs = load(root)
+    if a.task:
+        if a.task not in runs:
+            sys.exit(f"study: no protocol {a.task} in {root}")
+        run_task(os.path.abspath(a.bin), root, out, runs, a.task)
     wanted = a.names or list(runs)
     for n in wanted:
         if n not in runs:
@@ -105,6 +180,10 @@ def main():
             todo.add(n)
             if after(runs[n]):
                 stack.append(after(runs[n]))
+    if a.slurm:
+        write_slurm(os.path.abspath(a.slurm), runs, sorted(todo), a.size, out,
+                    os.path.abspath(a.bin), a)
+        return
     done = {n for n in todo if complete(out, n)}
     failed = set()
     if done:

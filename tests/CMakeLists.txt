@@ -54,6 +54,11 @@ add_test(NAME cli_kill_resume
                  ${CMAKE_CURRENT_BINARY_DIR}/kill-work)
 set_tests_properties(cli_kill_resume PROPERTIES TIMEOUT 900)
 
+# The study as a Slurm campaign (written, not submitted: no Slurm here).
+add_test(NAME study_slurm_campaign
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/slurm_campaign.py $<TARGET_FILE:gdem-run>
+                 ${CMAKE_CURRENT_BINARY_DIR}/slurm-work)
+
 # gdem-run's handling of bad input: exit status 2, the JSON path and value, nothing written.
 add_test(NAME cli_bad_input
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_input.sh $<TARGET_FILE:gdem-run>
