@@ -191,6 +191,20 @@ BOOST_AUTO_TEST_CASE(collapsed_or_inverted_cells_are_refused) {
                     std::invalid_argument);
 }
 
+BOOST_AUTO_TEST_CASE(a_cell_that_inverts_mid_run_stops_it_naming_the_settings) {
+  cell::Control c;
+  c.velocity_gradient(1, 1) = -1e3;  // h_yy shrinks by 10 per step of 0.01: inverted at once
+  cell::Controlled cell(test::square(1.0), c);
+  try {
+    cell.predict(0.01);
+    BOOST_ERROR("an inverted cell was accepted");
+  } catch (const BlowUp& e) {
+    const std::string what = e.what();
+    BOOST_TEST(what.find("collapsed or inverted (det h = -9") != std::string::npos, what);
+    BOOST_TEST(what.find("cell.max_strain_rate") != std::string::npos, what);
+  }
+}
+
 BOOST_AUTO_TEST_CASE(a_cell_too_small_for_its_discs_is_refused) {
   // Discs of diameter 1 in a cell of width 1.9: a disc would touch two images of another.
   auto p = test::discs<false>(test::square(1.9), {{Vec2(0.5, 0.5), 0.5}, {Vec2(1.4, 0.5), 0.5}});

@@ -228,6 +228,30 @@ BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
   BOOST_TEST(!final_state.springs.empty());
 }
 
+BOOST_AUTO_TEST_CASE(a_kinetic_energy_runaway_stops_the_run_naming_step_and_disc) {
+  // The shaker injects 0.1 sigma0 d^2 per disc; a limit below it must fire, say where, and
+  // leave the last good state behind.
+  const auto out = std::filesystem::temp_directory_path() / "gdem-runaway-test";
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(out);
+  auto doc = json::parse(R"({"particles": {"count": 100}, "max_kinetic_energy": 0.05,
+      "stages": [{"type": "lattice"}, {"type": "shake", "diameters": 1}]})");
+  const auto p = protocol::parse_protocol(doc, ".");
+  bool converged = true;
+  try {
+    protocol::run_protocol(p, protocol::initial_state(p), out, converged);
+    BOOST_FAIL("the run did not stop");
+  } catch (const BlowUp& e) {
+    const std::string what = e.what();
+    BOOST_TEST_MESSAGE(what);
+    for (const char* part :
+         {"stage 'shake'", "kinetic-energy runaway at step 100", "max_kinetic_energy = 0.05",
+          "fastest disc", "lower dt_factor", "last_good_state.json"})
+      BOOST_TEST(what.find(part) != std::string::npos, part);
+  }
+  BOOST_TEST(protocol::read_state(out / "last_good_state.json").size() == 100u);
+}
+
 BOOST_AUTO_TEST_CASE(a_blow_up_stops_the_run_saying_what_and_keeps_the_last_good_state) {
   // Gear at dt = 1.0 sqrt(m_min/kN) is past its stability limit: once the compression has
   // built lasting contacts, it explodes.

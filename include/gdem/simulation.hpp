@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "gdem/concepts.hpp"
+#include "gdem/core/blow_up.hpp"
 #include "gdem/core/contact_kinematics.hpp"
 #include "gdem/core/minimum_image.hpp"
 #include "gdem/core/pair_list.hpp"
@@ -25,12 +26,6 @@ namespace gdem {
 namespace detail {
 struct NoStorage {};
 }  // namespace detail
-
-/// A simulation whose state is no longer sound (see Simulation::check_health).
-class BlowUp : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// The driver: owns the particle state, the pair list with its per-contact history and the
 /// loops; the policies only compute.

@@ -5,8 +5,10 @@
 #include <array>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "gdem/concepts.hpp"
+#include "gdem/core/blow_up.hpp"
 #include "gdem/core/types.hpp"
 
 namespace gdem::cell {
@@ -169,7 +171,13 @@ class Controlled {
   void update() {
     area_ = h_.determinant();
     if (!(area_ > 0.0))
-      throw std::runtime_error("cell: the cell collapsed or inverted (det h <= 0)");
+      throw BlowUp("the stress-controlled cell " +
+                   std::string(std::isfinite(area_)
+                                   ? "collapsed or inverted (det h = " + std::to_string(area_) + ")"
+                                   : "has a non-finite shape") +
+                   ": its rate outran the discs; give it more mass or damping, or cap its strain "
+                   "rate (Control::mass, damping, max_strain_rate; in a protocol: cell.mass, "
+                   "cell.damping_ratio, cell.max_strain_rate)");
     h_inv_ = h_.inverse();
     l_ = h_dot_ * h_inv_;
   }

@@ -109,8 +109,9 @@ struct Protocol {
   double skin = 0.025;                    ///< Verlet-list skin (length)
   double dt_factor = 0.02;                ///< dt = dt_factor sqrt(m_min / kN)
   std::size_t record_every_steps = 2000;  ///< time-series row interval outside shear
-  double max_overlap = 0.1;        ///< a deeper overlap (of the smaller radius) stops the run
-  bool allow_unstable_dt = false;  ///< run past the estimated stability limit (a warning only)
+  double max_overlap = 0.1;          ///< a deeper overlap (of the smaller radius) stops the run
+  double max_kinetic_energy = 10.0;  ///< E_k / (N sigma0 d^2) beyond which the run stops
+  bool allow_unstable_dt = false;    ///< run past the estimated stability limit (a warning only)
   double checkpoint_every_seconds = 600.0;  ///< wall time between checkpoints (0: at every chance)
   std::size_t snapshot_every_steps = 0;     ///< VTK snapshot interval (0: none)
   std::vector<Stage> stages;
@@ -330,6 +331,8 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
   }
   p.dt_factor = root.number("dt_factor", p.dt_factor, 0.0, 1.0, true);
   p.max_overlap = root.number("max_overlap", p.max_overlap, 0.0, 1.0, true);
+  p.max_kinetic_energy =
+      root.number("max_kinetic_energy", p.max_kinetic_energy, 0.0, HUGE_VAL, true);
   p.allow_unstable_dt = root.boolean("allow_unstable_dt", p.allow_unstable_dt);
   p.checkpoint_every_seconds =
       root.number("checkpoint_every_seconds", p.checkpoint_every_seconds, 0.0, HUGE_VAL);

@@ -105,6 +105,13 @@ class Runner {
         write_state(out_ / "last_good_state.json", last_good_);
         throw std::runtime_error("stage '" + stage.name + "': " + e.what() +
                                  ". The last good state is in last_good_state.json");
+      } catch (const BlowUp& e) {
+        // From the health check, or from a policy in the middle of a step (the cell).
+        write_state(out_ / "last_good_state.json", last_good_);
+        std::ostringstream m;
+        m << "stage '" << stage.name << "': " << e.what() << ". The last good state (time "
+          << last_good_.time << ") is in last_good_state.json";
+        throw BlowUp(m.str());
       }
       resume_ = nullptr;
       const double wall = stage_wall();
@@ -288,20 +295,36 @@ class Runner {
     return cell;
   }
 
-  // Stops the run if the state is no longer sound, after saving the last state that was;
-  // otherwise, every `record_every_steps`, remembers the current state as good.
+  // Stops the run (BlowUp; the stage's handler saves the last good state) if the state is no
+  // longer sound: non-finite values, an overlap beyond max_overlap, a kinetic energy beyond
+  // max_kinetic_energy; otherwise, every `record_every_steps`, remembers the state as good.
   template <class S>
-  void guard(const S& sim, const Stage& stage) {
+  void guard(const S& sim, const Stage&) {
+    auto advice = [&] {
+      std::ostringstream a;
+      a << "The time step is probably too large for the contact stiffness (dt_factor = "
+        << p_.dt_factor << ", kappa = " << p_.model.kappa << "): lower dt_factor";
+      return a.str();
+    };
     try {
       sim.check_health(p_.max_overlap);
     } catch (const BlowUp& e) {
-      write_state(out_ / "last_good_state.json", last_good_);
+      throw BlowUp(std::string(e.what()) + ". " + advice() +
+                   " (or raise max_overlap if such overlaps are meant)");
+    }
+    const auto& q = sim.particles();
+    const double d = mean_diameter();
+    const double scale = p_.model.sigma0 * d * d * double(q.size());
+    if (const double ek = measure::kinetic_energy(q) / scale; ek > p_.max_kinetic_energy) {
+      std::size_t worst = 0;
+      for (std::size_t i = 1; i < q.size(); ++i)
+        if (q.mass[i] * q.v[i].squaredNorm() > q.mass[worst] * q.v[worst].squaredNorm()) worst = i;
       std::ostringstream m;
-      m << "stage '" << stage.name << "': " << e.what() << ". The time step is probably too large"
-        << " for the contact stiffness (dt_factor = " << p_.dt_factor
-        << ", kappa = " << p_.model.kappa
-        << "): lower dt_factor (or raise max_overlap if such overlaps are meant). The last good "
-        << "state (time " << last_good_.time << ") is in last_good_state.json";
+      m << "kinetic-energy runaway at step " << sim.steps() << ": " << ek
+        << " sigma0 d^2 per disc, beyond max_kinetic_energy = " << p_.max_kinetic_energy
+        << " (the fastest disc: " << worst << ", speed " << q.v[worst].norm()
+        << "): energy is being created. " << advice()
+        << " (or raise max_kinetic_energy if such agitation is meant)";
       throw BlowUp(m.str());
     }
     if (sim.steps() >= last_good_step_ + p_.record_every_steps || sim.steps() < last_good_step_) {
