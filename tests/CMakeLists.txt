@@ -25,6 +25,7 @@ gdem_test(convergence_test accuracy/convergence_test.cpp)
 gdem_test(stability_test accuracy/stability_test.cpp)
 gdem_test(extremes_test accuracy/extremes_test.cpp)
 gdem_test(compression_test accuracy/compression_test.cpp)
+set_tests_properties(compression_test PROPERTIES LABELS slow)  # 90 s; 10x that sanitized
 
 # Every public header compiles on its own: one translation unit per header.
 file(GLOB_RECURSE gdem_headers RELATIVE ${PROJECT_SOURCE_DIR}/include
@@ -49,9 +50,15 @@ add_test(NAME study_quick_subset
 set_tests_properties(study_quick_subset PROPERTIES TIMEOUT 3000 LABELS study)
 
 # Checkpoints: SIGKILL at random points, --resume, results bit-identical; SIGTERM stops cleanly.
+# Under sanitizers gdem-run is 10-40x slower: fewer kill points there.
+if(GDEM_SANITIZE)
+  set(gdem_kills 3)
+else()
+  set(gdem_kills 12)
+endif()
 add_test(NAME cli_kill_resume
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume.py $<TARGET_FILE:gdem-run>
-                 ${CMAKE_CURRENT_BINARY_DIR}/kill-work)
+                 ${CMAKE_CURRENT_BINARY_DIR}/kill-work --kills ${gdem_kills})
 set_tests_properties(cli_kill_resume PROPERTIES TIMEOUT 900)
 
 # The study as a Slurm campaign (written, not submitted: no Slurm here).
