@@ -167,7 +167,9 @@ BOOST_AUTO_TEST_CASE(unphysical_parameters_are_rejected) {
   prm.normal.kn = 0.0;
   BOOST_CHECK_THROW(contact::LinearFrictional{prm}, std::invalid_argument);
   prm = {};
-  prm.normal.zeta = 1.0;
+  prm.normal.zeta = 1.0 + 1e-9;  // critical damping (1) is the largest accepted
+  BOOST_CHECK_THROW(contact::LinearFrictional{prm}, std::invalid_argument);
+  prm.normal.zeta = -1e-9;
   BOOST_CHECK_THROW(contact::LinearFrictional{prm}, std::invalid_argument);
   prm = {};
   prm.tangential.mu = -0.1;

@@ -65,7 +65,7 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
       {"/stages/2/mu", -1, "$.stages[2].mu", "-1"},
       {"/model/kappa", 0, "$.model.kappa", "must be > 0"},
       {"/model/kappa", "big", "$.model.kappa", "expected a number, got \"big\""},
-      {"/model/zeta", 1.0, "$.model.zeta", "must be <="},
+      {"/model/zeta", 1.5, "$.model.zeta", "must be <="},
       {"/particles/count", 63, "$.particles.count", "perfect square"},
       {"/particles/diameter_min", -0.1, "$.particles.diameter_min", "must be > 0"},
       {"/integrator", "rk4", "$.integrator", "must be one of"},

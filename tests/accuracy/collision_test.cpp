@@ -18,13 +18,15 @@ namespace {
 /// Schwager & Poeschel, Phys. Rev. E 75 (2007) 051304: the overlap follows
 /// h = (v0/w) exp(-b t) sin(w t), b = zeta w0, w = w0 sqrt(1 - zeta^2), w0 = sqrt(k/m_ij),
 /// and the force vanishes (the contact ends) when tan(w t) = -2 b w / (w0^2 - 2 b^2),
-/// before the overlap does.
+/// before the overlap does. At critical damping (zeta = 1) h = v0 t exp(-w0 t), and
+/// k h + g hdot = m_ij w0 v0 exp(-w0 t) (2 - w0 t) vanishes at w0 t = 2: e = exp(-2).
 struct Analytic {
   double duration;
   double restitution;
 };
 Analytic clamped_collision(double k, double m_ij, double zeta) {
   const double w0 = std::sqrt(k / m_ij), b = zeta * w0, w = w0 * std::sqrt(1.0 - zeta * zeta);
+  if (zeta == 1.0) return {2.0 / w0, std::exp(-2.0)};
   const double tc = (pi - std::atan2(2.0 * b * w, w0 * w0 - 2.0 * b * b)) / w;
   return {tc, std::exp(-b * tc) * (b * std::sin(w * tc) - w * std::cos(w * tc)) / w};
 }
@@ -61,7 +63,7 @@ Measured collide(double zeta, double dt_factor, double kn) {
 
 constexpr double kn = 1e4;
 constexpr double m_ij = pi / 8.0;  // two discs of radius 1/2, density 1
-constexpr double zetas[] = {0.0, 0.1, 0.3, 0.5, 0.7, 0.9};
+constexpr double zetas[] = {0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0};
 
 // Tolerances at the study's time step (dt = 0.02 sqrt(m/kN), ~110 steps per contact):
 // the duration is counted in whole steps (error < 1 step) and, for velocity Verlet and

@@ -52,7 +52,7 @@ double critical(double zeta) {
 }  // namespace
 
 BOOST_AUTO_TEST_CASE_TEMPLATE(critical_time_step_matches_the_declared_table, Step, Steppers) {
-  for (double zeta : {0.0, 0.3, 0.7, 0.98}) {
+  for (double zeta : {0.0, 0.3, 0.7, 0.98, 1.0}) {
     const double measured = critical<Step>(zeta);
     BOOST_TEST_MESSAGE("order " << Step::order << ": zeta " << zeta << " critical omega dt "
                                 << measured);

@@ -18,7 +18,8 @@ namespace gdem::contact {
 /// before the overlap does when zeta > 0: the analytic restitution coefficient and duration
 /// of this clamped law are in tests/accuracy/collision_test.cpp (Schwager & Poeschel 2007).
 ///
-/// Parameters: kn (force / length in 2D), zeta (dimensionless, 0 <= zeta < 1).
+/// Parameters: kn (force / length in 2D), zeta (dimensionless, 0 <= zeta <= 1; at critical
+/// damping, zeta = 1, the force vanishes at omega0 t = 2 and the restitution is e^-2).
 class LinearNormal {
  public:
   struct Params {
@@ -30,8 +31,8 @@ class LinearNormal {
   explicit LinearNormal(const Params& p)
       : p_(p), two_zeta_sqrt_kn_(2.0 * p.zeta * std::sqrt(p.kn)) {
     if (!(p.kn > 0.0)) throw std::invalid_argument("contact: kn must be positive");
-    if (!(p.zeta >= 0.0 && p.zeta < 1.0))
-      throw std::invalid_argument("contact: zeta must lie in [0, 1)");
+    if (!(p.zeta >= 0.0 && p.zeta <= 1.0))
+      throw std::invalid_argument("contact: zeta must lie in [0, 1]");
   }
 
   double force(const ContactKinematics& k) const {

@@ -30,7 +30,7 @@ struct Gear3 {
   /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped, the Verlet
   /// family's theoretical limit is 2.
   static constexpr double critical_omega_dt[] = {1.4454, 1.1731, 1.1207, 0.9208, 0.7722, 0.6589,
-                                                 0.5723, 0.5037, 0.4494, 0.4047, 0.3742};
+                                                 0.5723, 0.5037, 0.4494, 0.4047, 0.3742, 0.3676};
   static double stability_limit(double zeta_mode) {
     return interpolate_limit(critical_omega_dt, zeta_mode);
   }

@@ -25,7 +25,7 @@ struct SymplecticEuler {
   /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped, the Verlet
   /// family's theoretical limit is 2.
   static constexpr double critical_omega_dt[] = {1.9995, 1.7996, 1.6596, 1.5768, 1.4778, 1.4140,
-                                                 1.3235, 1.2416, 1.1664, 1.0979, 1.0464};
+                                                 1.3235, 1.2416, 1.1664, 1.0979, 1.0464, 1.0350};
   static double stability_limit(double zeta_mode) {
     return interpolate_limit(critical_omega_dt, zeta_mode);
   }

@@ -172,7 +172,7 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     k.diameters = s.number("diameters", k.diameters, 0.0, 1e6, true);
     k.energy = s.number("energy", k.energy, 0.0, 1e3, true);
     k.redraw_below = s.number("redraw_below", k.redraw_below, 0.0, 1.0);
-    k.zeta = s.number("zeta", k.zeta, 0.0, 0.999999);
+    k.zeta = s.number("zeta", k.zeta, 0.0, 1.0);
     k.mu = s.number("mu", k.mu, 0.0, 1e3);
     k.seed = std::uint64_t(s.integer("seed", (long long)(p.particles.seed + 1000 * index), 0,
                                      std::numeric_limits<long long>::max()));
@@ -183,7 +183,7 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     CompressStage c;
     c.sigma0 = s.number("sigma0", p.model.sigma0, 0.0, HUGE_VAL, true);
     c.mu = s.number("mu", mu_default, 0.0, 1e3);
-    c.zeta = s.number("zeta", p.model.zeta, 0.0, 0.999999);
+    c.zeta = s.number("zeta", p.model.zeta, 0.0, 1.0);
     c.cell = cell_settings(s, c.cell);
     c.rule = rule(s);
     st.spec = c;
@@ -205,7 +205,7 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     h.gamma_max = s.number("gamma_max", h.gamma_max, 0.0, 100.0, true);
     h.sigma_n = s.number("sigma_n", p.model.sigma0, 0.0, HUGE_VAL, true);
     h.mu = s.number("mu", mu_default, 0.0, 1e3);
-    h.zeta = s.number("zeta", p.model.zeta, 0.0, 0.999999);
+    h.zeta = s.number("zeta", p.model.zeta, 0.0, 1.0);
     h.cell = cell_settings(s, h.cell);
     h.record_every = s.number("record_every", h.record_every, 0.0, 100.0, true);
     st.spec = h;
@@ -312,8 +312,8 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     p.model.kappa = m.number("kappa", p.model.kappa, 0.0, HUGE_VAL, true);
     p.model.sigma0 = m.number("sigma0", p.model.sigma0, 0.0, HUGE_VAL, true);
     p.model.kt_over_kn = m.number("kt_over_kn", p.model.kt_over_kn, 0.0, HUGE_VAL, true);
-    p.model.zeta = m.number("zeta", p.model.zeta, 0.0, 0.999999);
-    p.model.zeta_t = m.number("zeta_t", p.model.zeta_t, 0.0, 0.999999);
+    p.model.zeta = m.number("zeta", p.model.zeta, 0.0, 1.0);
+    p.model.zeta_t = m.number("zeta_t", p.model.zeta_t, 0.0, 1.0);
     p.model.mu = m.number("mu", p.model.mu, 0.0, 1e3);
     m.finish();
   }
