@@ -228,52 +228,47 @@ BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
   BOOST_TEST(!final_state.springs.empty());
 }
 
-BOOST_AUTO_TEST_CASE(a_kinetic_energy_runaway_stops_the_run_naming_step_and_disc) {
-  // The shaker injects 0.1 sigma0 d^2 per disc; a limit below it must fire, say where, and
-  // leave the last good state behind.
-  const auto out = std::filesystem::temp_directory_path() / "gdem-runaway-test";
+namespace {
+// Runs a protocol that must blow up; returns the message, after checking that the run
+// stopped and left a last good state of its 100 discs.
+std::string blow_up_message(const char* protocol_text, const char* dir) {
+  const auto out = std::filesystem::temp_directory_path() / dir;
   std::filesystem::remove_all(out);
   std::filesystem::create_directories(out);
-  auto doc = json::parse(R"({"particles": {"count": 100}, "max_kinetic_energy": 0.05,
-      "stages": [{"type": "lattice"}, {"type": "shake", "diameters": 1}]})");
-  const auto p = protocol::parse_protocol(doc, ".");
+  const auto p = protocol::parse_protocol(json::parse(protocol_text), ".");
   bool converged = true;
+  std::string what;
   try {
     protocol::run_protocol(p, protocol::initial_state(p), out, converged);
-    BOOST_FAIL("the run did not stop");
+    BOOST_ERROR("the run did not stop");
   } catch (const BlowUp& e) {
-    const std::string what = e.what();
+    what = e.what();
     BOOST_TEST_MESSAGE(what);
-    for (const char* part :
-         {"stage 'shake'", "kinetic-energy runaway at step 100", "max_kinetic_energy = 0.05",
-          "fastest disc", "lower dt_factor", "last_good_state.json"})
-      BOOST_TEST(what.find(part) != std::string::npos, part);
   }
   BOOST_TEST(protocol::read_state(out / "last_good_state.json").size() == 100u);
+  return what;
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(a_kinetic_energy_runaway_stops_the_run_naming_step_and_disc) {
+  // The shaker injects 0.1 sigma0 d^2 per disc; a limit below it must fire and say where.
+  const auto what = blow_up_message(R"({"particles": {"count": 100}, "max_kinetic_energy": 0.05,
+      "stages": [{"type": "lattice"}, {"type": "shake", "diameters": 1}]})",
+                                    "gdem-runaway-test");
+  for (const char* part :
+       {"stage 'shake'", "kinetic-energy runaway at step 100", "max_kinetic_energy = 0.05",
+        "fastest disc", "lower dt_factor", "last_good_state.json"})
+    BOOST_TEST(what.find(part) != std::string::npos, part);
 }
 
 BOOST_AUTO_TEST_CASE(a_blow_up_stops_the_run_saying_what_and_keeps_the_last_good_state) {
   // Gear at dt = 1.0 sqrt(m_min/kN) is past its stability limit: once the compression has
   // built lasting contacts, it explodes.
-  const auto out = std::filesystem::temp_directory_path() / "gdem-blowup-test";
-  std::filesystem::remove_all(out);
-  std::filesystem::create_directories(out);
-  auto doc =
-      json::parse(R"({"particles": {"count": 100}, "dt_factor": 1.0, "allow_unstable_dt": true,
-      "stages": [{"type": "lattice"}, {"type": "compress"}]})");
-  const auto p = protocol::parse_protocol(doc, ".");
-  bool converged = true;
-  try {
-    protocol::run_protocol(p, protocol::initial_state(p), out, converged);
-    BOOST_FAIL("the run did not stop");
-  } catch (const BlowUp& e) {
-    const std::string what = e.what();
-    BOOST_TEST_MESSAGE(what);
-    BOOST_TEST(what.find("stage 'compress'") != std::string::npos);
-    BOOST_TEST(what.find("dt_factor = 1") != std::string::npos);
-    BOOST_TEST((what.find("overlap by") != std::string::npos ||
-                what.find("non-finite") != std::string::npos));
-  }
-  const auto good = protocol::read_state(out / "last_good_state.json");
-  BOOST_TEST(good.size() == 100u);
+  const auto what = blow_up_message(R"({"particles": {"count": 100}, "dt_factor": 1.0,
+      "allow_unstable_dt": true, "stages": [{"type": "lattice"}, {"type": "compress"}]})",
+                                    "gdem-blowup-test");
+  BOOST_TEST(what.find("stage 'compress'") != std::string::npos);
+  BOOST_TEST(what.find("dt_factor = 1") != std::string::npos);
+  BOOST_TEST((what.find("overlap by") != std::string::npos ||
+              what.find("non-finite") != std::string::npos));
 }
