@@ -37,11 +37,14 @@ foreach(h IN LISTS gdem_headers)
   file(CONFIGURE OUTPUT ${unit} CONTENT "#include \"${h}\"\n#include \"${h}\"\n")
   list(APPEND header_units ${unit})
 endforeach()
-add_library(gdem_headers_alone OBJECT ${header_units})
-target_link_libraries(gdem_headers_alone PRIVATE gdem::gdem)
-gdem_warnings(gdem_headers_alone)
-add_test(NAME headers_compile_alone
-         COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target gdem_headers_alone)
+# A compile-only check: left out of sanitized builds, where it would only cost build time.
+if(NOT GDEM_SANITIZE)
+  add_library(gdem_headers_alone OBJECT ${header_units})
+  target_link_libraries(gdem_headers_alone PRIVATE gdem::gdem)
+  gdem_warnings(gdem_headers_alone)
+  add_test(NAME headers_compile_alone
+           COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target gdem_headers_alone)
+endif()
 
 # The study's qualitative laws on quick samples (a few minutes on two cores).
 add_test(NAME study_quick_subset
