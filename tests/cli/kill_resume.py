@@ -123,6 +123,28 @@ def main():
         if problems:
             failures.append(f"trial {trial}: {status}")
 
+    # A run killed before its first stage (a lattice) ended: the checkpoint of its start, with
+    # no discs yet (as the runner writes it), must resume too. Made from a later checkpoint.
+    out = os.path.join(a.workdir, "killed-at-start")
+    proc = start(a.binary, [protocol, "--out", out])
+    while not os.path.exists(os.path.join(out, "checkpoint.json")) and proc.poll() is None:
+        time.sleep(0.01)
+    proc.kill()
+    proc.wait()
+    with open(os.path.join(out, "checkpoint.json")) as f:
+        ck = json.load(f)
+    ck.update(stage=0, summary={"gdem": ck["summary"]["gdem"], "stages": []}, stage_state=None,
+              snapshots=[])
+    ck["state"].update(discs={"radius": [], "s": [], "v": [], "omega": []}, springs=[], time=0.0)
+    with open(os.path.join(out, "checkpoint.json"), "w") as f:
+        json.dump(ck, f)
+    r = subprocess.run([a.binary, "--resume", out], capture_output=True)
+    problems = same_results(ref, out) if r.returncode == 0 else [
+        f"resume exited {r.returncode}: {r.stderr.decode()[-300:]}"]
+    print("resumed from the start checkpoint: " + ("identical" if not problems else
+                                                    "; ".join(problems)))
+    failures += [f"start checkpoint: {p}" for p in problems]
+
     # SIGTERM: a clean stop with a checkpoint and exit status 128 + 15, then a resume.
     out = os.path.join(a.workdir, "terminated")
     proc = start(a.binary, [protocol, "--out", out])

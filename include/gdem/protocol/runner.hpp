@@ -67,13 +67,17 @@ class Runner {
   /// not run again, the one it was in continues from the saved step, bit for bit.
   nlohmann::json resume(const nlohmann::json& ck) {
     const std::string where = checkpoint_path(out_).string() + ": $";
-    st_ = state_from_json(ck.at("state"), where + ".state");
     summary_ = ck.at("summary");
     const auto& k = ck.at("stage");
     if (!k.is_number_unsigned() || k.get<std::size_t>() > p_.stages.size() ||
         !summary_.is_object() || !summary_.contains("stages") || !summary_["stages"].is_array() ||
         summary_["stages"].size() != k.get<std::size_t>())
       throw io::InputError(where + ".stage", "does not match the protocol or the summary");
+    // Before a lattice stage there are no discs yet: the lattice makes them.
+    if (k.get<std::size_t>() == 0 && p_.stages.front().type == "lattice")
+      st_ = State{};
+    else
+      st_ = state_from_json(ck.at("state"), where + ".state");
     converged_ = ck.value("converged", true);
     snapshots_.clear();
     for (const auto& s : ck.value("snapshots", nlohmann::json::array())) {
