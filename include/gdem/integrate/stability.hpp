@@ -9,7 +9,7 @@
 namespace gdem::integrate {
 
 /// The damping ratios at which each stepper's critical omega dt is tabulated.
-inline constexpr double stability_zetas[] = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5,
+inline constexpr double stability_zetas[] = {0.0, 0.1, 0.2, 0.3, 0.4,  0.5,
                                              0.6, 0.7, 0.8, 0.9, 0.98, 1.0};
 
 /// Linear interpolation of a table over `stability_zetas` (0 to critical damping, 1).
