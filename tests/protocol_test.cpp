@@ -4,6 +4,7 @@
 #include <boost/test/unit_test.hpp>
 
 #include <filesystem>
+#include <sstream>
 #include <string>
 
 #include "gdem/catalogue.hpp"
@@ -83,6 +84,40 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
     const auto [path, what] = error_of(doc);
     BOOST_TEST(path == c.path, c.pointer);
     BOOST_TEST(what.find(c.says) != std::string::npos, c.pointer << ": " << what);
+  }
+}
+
+BOOST_AUTO_TEST_CASE(a_time_step_past_each_integrators_limit_is_refused_with_the_limit) {
+  // The limit is the integrator's dense-packing bound at the most damped stage (the
+  // compression here: zeta 0.95); 1 % below it parses, 1 % above it is refused with a message
+  // naming the integrator, the limit and a suggested value, unless allow_unstable_dt is set.
+  struct Case {
+    const char* name;
+    double limit;
+  };
+  const Case cases[] = {
+      {"gear3", integrate::max_dt_factor<integrate::Gear3>(0.95)},
+      {"velocity_verlet", integrate::max_dt_factor<integrate::VelocityVerlet>(0.95)},
+      {"symplectic_euler", integrate::max_dt_factor<integrate::SymplecticEuler>(0.95)},
+  };
+  for (const auto& c : cases) {
+    auto doc = minimal();
+    doc["integrator"] = c.name;
+    doc["stages"][2]["zeta"] = 0.95;
+    doc["dt_factor"] = 0.99 * c.limit;
+    BOOST_TEST(error_of(doc).first.empty(), c.name);
+    doc["dt_factor"] = 1.01 * c.limit;
+    const auto [path, what] = error_of(doc);
+    BOOST_TEST(path == "$.dt_factor", c.name);
+    std::ostringstream limit, half;
+    limit << c.limit;
+    half << 0.5 * c.limit;
+    for (const std::string& part :
+         {std::string("stability limit of ") + c.name, std::string("zeta = 0.95"),
+          "about " + limit.str(), "use at most " + half.str(), std::string("allow_unstable_dt")})
+      BOOST_TEST(what.find(part) != std::string::npos, c.name << ": " << what);
+    doc["allow_unstable_dt"] = true;
+    BOOST_TEST(error_of(doc).first.empty(), c.name);
   }
 }
 

@@ -5,7 +5,12 @@
 
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <random>
+
 #include "gdem/catalogue.hpp"
+#include "gdem/integrate/stability.hpp"
 #include "gdem/measure/elastic_energy.hpp"
 #include "gdem/measure/energy.hpp"
 #include "support.hpp"
@@ -21,7 +26,9 @@ constexpr double kn = 1e4;
 template <class Step>
 bool stable(double w_dt, double zeta) {
   using Sim = Simulation<contact::LinearFrictionless, Step, cell::Fixed, search::BruteForce>;
-  const double a = 1e-4;
+  // 100 a stays far below the overlap (0.02): growth is seen before a contact opens and
+  // saturates it
+  const double a = 1e-6;
   auto [p, h, spacing] = test::alternating_chain<false>(0.02, Vec2(a, 0.0));
   const double omega = 2.0 * std::sqrt(kn / p.mass[0]);
   contact::LinearFrictionless::Params prm;
@@ -58,6 +65,124 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(critical_time_step_matches_the_declared_table, Ste
                                 << measured);
     BOOST_TEST(measured == Step::stability_limit(zeta), boost::test_tools::tolerance(0.01));
   }
-  if constexpr (!std::is_same_v<Step, integrate::Gear3>)
-    BOOST_TEST(Step::stability_limit(0.0) == 2.0, boost::test_tools::tolerance(0.001));  // theory
+  if constexpr (std::is_same_v<Step, integrate::VelocityVerlet>) {
+    // Theory: the mode's damping ratio is z = sqrt(2) zeta (two contacts, m_ij = m / 2), and
+    // Verlet with the damping force on the half-step velocity is stable for
+    // omega dt < 2 (sqrt(1 + z^2) - z).
+    for (double zeta : {0.0, 0.5, 1.0}) {
+      const double z = std::sqrt(2.0) * zeta;
+      BOOST_TEST(Step::stability_limit(zeta) == 2.0 * (std::sqrt(1.0 + z * z) - z),
+                 boost::test_tools::tolerance(0.002));
+    }
+  }
+}
+
+namespace {
+// A jammed frictionless packing (96 discs, radii 0.4 to 0.6, void ratio GVR, relaxed with
+// damped contacts, and its stiffest vibration mode: omega_max^2 is the largest eigenvalue of
+// M^-1/2 K M^-1/2, K the Hessian of the contacts' elastic energy (normal springs and their
+// geometric term) at the relaxed configuration.
+struct Packing {
+  Particles<false> particles;
+  Mat2 h;
+  double omega_max, m_min;
+};
+
+const Packing& jammed_packing() {
+  static const Packing packing = [] {
+    using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Fixed,
+                           search::VerletList>;
+    auto p = test::random_discs<false>(96, 0.4, 0.6, 5);
+    const Mat2 h = test::square(test::side_for_void_ratio(p, 0.15));
+    contact::LinearFrictionless::Params prm;
+    prm.normal.kn = kn;
+    prm.normal.zeta = 0.7;
+    const double m_min = *std::min_element(p.mass.begin(), p.mass.end());
+    Sim sim(contact::LinearFrictionless(prm), cell::Fixed(h), search::VerletList(0.05),
+            std::move(p), 0.02 * std::sqrt(m_min / kn));
+    sim.run(30000);
+    const auto& q = sim.particles();
+    const Eigen::Index n = Eigen::Index(q.size());
+    Eigen::MatrixXd k = Eigen::MatrixXd::Zero(2 * n, 2 * n);
+    int contacts = 0;
+    sim.for_each_contact([&](std::size_t i, std::size_t j, const Vec2& r, const Vec2&) {
+      const double d = r.norm();
+      const Vec2 nv = r / d;
+      const double overlap = q.radius[i] + q.radius[j] - d;
+      const Mat2 nn = nv * nv.transpose();
+      const Mat2 block = kn * nn - kn * overlap / d * (Mat2::Identity() - nn);
+      const auto a = Eigen::Index(2 * i), b = Eigen::Index(2 * j);
+      k.block<2, 2>(a, a) += block;
+      k.block<2, 2>(b, b) += block;
+      k.block<2, 2>(a, b) -= block;
+      k.block<2, 2>(b, a) -= block;
+      ++contacts;
+    });
+    Eigen::VectorXd scale(2 * n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      scale(2 * i) = scale(2 * i + 1) = 1.0 / std::sqrt(q.mass[std::size_t(i)]);
+    const Eigen::MatrixXd d = scale.asDiagonal() * k * scale.asDiagonal();
+    const double omega_max =
+        std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(d, Eigen::EigenvaluesOnly)
+                      .eigenvalues()
+                      .maxCoeff());
+    BOOST_TEST_MESSAGE("jammed packing: " << contacts << " contacts, kinetic energy "
+                                          << measure::kinetic_energy(sim.particles())
+                                          << ", omega_max^2 m_min / kN = "
+                                          << omega_max * omega_max * m_min / kn);
+    BOOST_REQUIRE(contacts > 2 * int(n));  // jammed: about Z = 4 contacts per disc
+    return Packing{q, h, omega_max, m_min};
+  }();
+  return packing;
+}
+
+// Whether undamped vibrations about the packing, started by random velocities of 1e-7
+// (displacements far below the overlaps, so no contact opens), stay below 100 times that for 4000
+// steps of dt = w_dt / omega_max.
+template <class Step>
+bool packing_stable(double w_dt, double zeta) {
+  using Sim = Simulation<contact::LinearFrictionless, Step, cell::Fixed, search::VerletList>;
+  const Packing& pk = jammed_packing();
+  auto p = pk.particles;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (auto& v : p.v) v = 1e-7 * Vec2(u(rng), u(rng));
+  contact::LinearFrictionless::Params prm;
+  prm.normal.kn = kn;
+  prm.normal.zeta = zeta;
+  Sim sim(contact::LinearFrictionless(prm), cell::Fixed(pk.h), search::VerletList(0.05),
+          std::move(p), w_dt / pk.omega_max);
+  for (int n = 0; n < 4000; ++n) {
+    sim.step();
+    for (const auto& v : sim.particles().v)
+      if (!(v.norm() < 1e-2)) return false;  // a blow-up
+  }
+  return true;
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE_TEMPLATE(dense_packing_is_stable_up_to_the_limit_of_its_stiffest_mode, Step,
+                              Steppers) {
+  // Undamped, each mode of a linear network is an oscillator: the packing goes unstable at
+  // omega_max dt = the stepper's single-oscillator limit (2 for Verlet, theory). Damped, the
+  // modes mix; whatever the damping, the refusal bound max_dt_factor
+  // (integrate/stability.hpp) must stay on the stable side of the measured limit.
+  const Packing& pk = jammed_packing();
+  for (double zeta : {0.0, 0.7, 1.0}) {
+    double lo = 0.05, hi = 4.0;
+    BOOST_REQUIRE(packing_stable<Step>(lo, zeta));
+    BOOST_REQUIRE(!packing_stable<Step>(hi, zeta));
+    while (hi - lo > 1e-3) {
+      const double mid = 0.5 * (lo + hi);
+      (packing_stable<Step>(mid, zeta) ? lo : hi) = mid;
+    }
+    const double factor = lo / pk.omega_max / std::sqrt(pk.m_min / kn);
+    BOOST_TEST_MESSAGE("order " << Step::order << ", zeta " << zeta
+                                << ": packing critical omega_max dt " << lo << ", dt factor "
+                                << factor << "; refusal bound "
+                                << integrate::max_dt_factor<Step>(zeta));
+    if (zeta == 0.0)
+      BOOST_TEST(lo == Step::stability_limit(0.0), boost::test_tools::tolerance(0.01));
+    BOOST_TEST(integrate::max_dt_factor<Step>(zeta) <= factor);
+  }
 }

@@ -26,11 +26,11 @@ namespace gdem::integrate {
 /// estimate of the jerk (`wants_jerk`): with b = 0 the start alone would make it second order.
 struct Gear3 {
   /// Critical omega dt of the stiffest mode of a pre-compressed periodic chain against the
-  /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98), measured by bisection
-  /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped, the Verlet
-  /// family's theoretical limit is 2.
-  static constexpr double critical_omega_dt[] = {1.4454, 1.1731, 1.1207, 0.9208, 0.7722, 0.6589,
-                                                 0.5723, 0.5037, 0.4494, 0.4047, 0.3742, 0.3676};
+  /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98, 1), measured by bisection
+  /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped about sqrt(2),
+  /// damped far below Verlet's: 0.27 at the study's zeta = 0.7 against Verlet's 0.84.
+  static constexpr double critical_omega_dt[] = {1.4149, 0.9893, 0.7179, 0.5475, 0.4371, 0.3618,
+                                                 0.3066, 0.2666, 0.2390, 0.2295, 0.2171, 0.2219};
   static double stability_limit(double zeta_mode) {
     return interpolate_limit(critical_omega_dt, zeta_mode);
   }

@@ -30,10 +30,16 @@ double interpolate_limit(const double (&table)[N], double zeta) {
 /// of contacts with damping ratio zeta. The tables are measured on a chain's stiffest mode,
 /// omega = 2 sqrt(kN / m); in a 2D packing a disc of the smallest mass with up to six
 /// contacts whose neighbours move against it bounds the stiffest mode by
-/// omega_max^2 = 6 kN / m_min, so f < limit(zeta) * 2 / sqrt(6) / 2 = limit(zeta) / sqrt(6).
+/// omega_max^2 = 6 kN / m_min, so f < limit(zeta) / sqrt(6). Damped contacts between unequal
+/// masses damp a packing's modes unevenly, which lowers the limit below the chain's: measured
+/// on a jammed polydisperse packing (tests/accuracy/stability_test.cpp) the critical f is
+/// 0.88 to 1.18 times limit(zeta) / sqrt(6), the lowest for Gear at zeta = 1, so the bound
+/// keeps a factor `packing_margin` below it.
+inline constexpr double packing_margin = 0.8;
+
 template <class Step>
 double max_dt_factor(double zeta) {
-  return Step::stability_limit(zeta) / std::sqrt(6.0);
+  return packing_margin * Step::stability_limit(zeta) / std::sqrt(6.0);
 }
 
 }  // namespace gdem::integrate

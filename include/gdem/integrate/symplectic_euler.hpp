@@ -21,11 +21,11 @@ namespace gdem::integrate {
 /// Symplectic for conservative forces; stable for dt < 2/omega. No per-disc storage.
 struct SymplecticEuler {
   /// Critical omega dt of the stiffest mode of a pre-compressed periodic chain against the
-  /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98), measured by bisection
-  /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped, the Verlet
-  /// family's theoretical limit is 2.
-  static constexpr double critical_omega_dt[] = {1.9995, 1.7996, 1.6596, 1.5768, 1.4778, 1.4140,
-                                                 1.3235, 1.2416, 1.1664, 1.0979, 1.0464, 1.0350};
+  /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98, 1), measured by bisection
+  /// (tests/accuracy/stability_test.cpp re-measures and checks them); within 0.2 % of
+  /// velocity Verlet's, 2 undamped.
+  static constexpr double critical_omega_dt[] = {1.9995, 1.7367, 1.5130, 1.3235, 1.1664, 1.0350,
+                                                 0.9255, 0.8341, 0.7570, 0.6913, 0.6465, 0.6361};
   static double stability_limit(double zeta_mode) {
     return interpolate_limit(critical_omega_dt, zeta_mode);
   }

@@ -18,11 +18,12 @@ namespace gdem::integrate {
 /// frequency). No per-disc storage beyond the particle state.
 struct VelocityVerlet {
   /// Critical omega dt of the stiffest mode of a pre-compressed periodic chain against the
-  /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98), measured by bisection
-  /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped, the Verlet
-  /// family's theoretical limit is 2.
-  static constexpr double critical_omega_dt[] = {1.9995, 1.7986, 1.6491, 1.5492, 1.4911, 1.4140,
-                                                 1.3235, 1.2416, 1.1664, 1.0979, 1.0464, 1.0350};
+  /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98, 1), measured by bisection
+  /// (tests/accuracy/stability_test.cpp re-measures and checks them). The chain's mode has
+  /// damping ratio z = sqrt(2) zeta, and the table follows the theory of Verlet with a damping
+  /// force on the half-step velocity, omega dt < 2 (sqrt(1 + z^2) - z): 2 undamped.
+  static constexpr double critical_omega_dt[] = {1.9995, 1.7367, 1.5130, 1.3245, 1.1664, 1.0360,
+                                                 0.9265, 0.8351, 0.7579, 0.6922, 0.6465, 0.6361};
   static double stability_limit(double zeta_mode) {
     return interpolate_limit(critical_omega_dt, zeta_mode);
   }

@@ -261,9 +261,10 @@ inline void check_time_step(const Protocol& p) {
   }
   if (p.dt_factor <= limit) return;
   std::ostringstream m;
-  m << p.dt_factor
-    << " is past the stability limit of this integrator for contacts with zeta = " << zeta_at
-    << ": about " << limit << " in a dense packing (measured critical time step, "
+  const char* names[] = {"gear3", "velocity_verlet", "symplectic_euler"};
+  m << p.dt_factor << " is past the stability limit of " << names[int(p.integrator)]
+    << " for contacts with zeta = " << zeta_at << ": about " << limit
+    << " in a dense packing (measured critical time step, "
     << "integrate/stability.hpp); use at most " << 0.5 * limit << " (the study uses 0.02), or set "
     << "\"allow_unstable_dt\": true to run anyway";
   if (!p.allow_unstable_dt) io::JsonObject::fail("$.dt_factor", m.str());
