@@ -186,3 +186,50 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(dense_packing_is_stable_up_to_the_limit_of_its_sti
     BOOST_TEST(integrate::max_dt_factor<Step>(zeta) <= factor);
   }
 }
+
+namespace {
+// The restitution of a head-on collision of two equal discs (radius 1/2) at relative speed
+// 0.1, with dt = w_dt / omega, omega = sqrt(kN / m_ij) the contact's frequency.
+template <class Step>
+double restitution(double w_dt, double zeta) {
+  using Sim = Simulation<contact::LinearFrictionless, Step, cell::Fixed, search::BruteForce>;
+  auto p = test::discs<false>(test::square(10.0), {{Vec2(4.45, 5.0), 0.5, Vec2(0.05, 0.0)},
+                                                   {Vec2(5.55, 5.0), 0.5, Vec2(-0.05, 0.0)}});
+  const double omega = std::sqrt(kn / (0.5 * p.mass[0]));
+  contact::LinearFrictionless::Params prm;
+  prm.normal.kn = kn;
+  prm.normal.zeta = zeta;
+  Sim sim(contact::LinearFrictionless(prm), cell::Fixed(test::square(10.0)), search::BruteForce{},
+          std::move(p), w_dt / omega);
+  bool touched = false;
+  for (int n = 0; n < 100000; ++n) {
+    sim.step();
+    const bool f = sim.particles().f[0].norm() > 0.0;
+    if (touched && !f) break;
+    touched = touched || f;
+  }
+  return (sim.particles().v[1].x() - sim.particles().v[0].x()) / 0.1;
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE_TEMPLATE(a_damped_collision_creates_no_energy_below_the_refusal_bound, Step,
+                              Steppers) {
+  // A collision lasts a few steps at large dt, so its failure is not a growing mode but energy
+  // created: restitution above 1. Scanned in omega dt steps of 0.01, the first such dt lies
+  // far above the refusal bound (max_dt_factor, converted: omega dt = f sqrt(2) for two equal
+  // discs of the smallest mass) and, for Verlet, near the single contact's stability limit
+  // 2 (sqrt(1 + zeta^2) - zeta).
+  for (double zeta : {0.3, 0.7, 1.0}) {
+    double w = 0.01;
+    while (restitution<Step>(w, zeta) <= 1.0 && w < 4.0) w += 0.01;
+    const double bound = integrate::max_dt_factor<Step>(zeta) * std::sqrt(2.0);
+    BOOST_TEST_MESSAGE("order " << Step::order << ", zeta " << zeta
+                                << ": collision first gains energy at omega dt " << w
+                                << " (single-contact Verlet limit "
+                                << 2.0 * (std::sqrt(1.0 + zeta * zeta) - zeta)
+                                << "); refusal bound omega dt " << bound << ", restitution there "
+                                << restitution<Step>(bound, zeta) << " (converged "
+                                << restitution<Step>(0.01, zeta) << ")");
+    BOOST_TEST(w > 1.5 * bound);
+  }
+}
