@@ -64,6 +64,12 @@ add_test(NAME cli_kill_resume
                  ${CMAKE_CURRENT_BINARY_DIR}/kill-work --kills ${gdem_kills})
 set_tests_properties(cli_kill_resume PROPERTIES TIMEOUT 900)
 
+# The speed-accuracy sweep's miniature (bench/trade --smoke): its files and its physics.
+add_test(NAME bench_trade_smoke
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/trade_smoke.py ${PROJECT_SOURCE_DIR}
+                 $<TARGET_FILE:gdem-run> ${CMAKE_CURRENT_BINARY_DIR}/trade-smoke)
+set_tests_properties(bench_trade_smoke PROPERTIES TIMEOUT 900 LABELS slow)  # 1 min; 20x sanitized
+
 # The study as a Slurm campaign (written, not submitted: no Slurm here).
 add_test(NAME study_slurm_campaign
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/slurm_campaign.py $<TARGET_FILE:gdem-run>

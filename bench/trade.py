@@ -1,0 +1,355 @@
+#!/usr/bin/env python3
+"""The speed-accuracy trade (docs/accuracy.md): runs a sweep of protocols with gdem-run, one
+axis at a time around the study's setting, and measures each point's error against a
+converged reference of its axis.
+
+Samples: the quick study's S4 state (1024 discs, types B: dilated and shaken), compressed
+(S5, zeta 0.95) with mu = 0.5 ("B-0.5") and mu = 0 ("B-0"), then sheared with mu_s = mu.
+Axes, each around the study point (gear3, dt factor 0.02, kappa 1e4, I 5e-4):
+  dt     integrator x dt factor, from 0.005 up to the refusal bound and once past it
+         (allow_unstable_dt), preparation and shear at I = 1e-2; reference gear3, 0.005
+  I      I in 1e-2, 3e-3, 1e-3, 5e-4, 1e-4, gear3 at 0.02, from the gear3 0.02 sample;
+         reference I = 1e-4
+  kappa  kappa in 1e3, 1e4, 1e5, gear3 at 0.02, preparation and shear at I = 1e-2;
+         reference kappa = 1e5 (the rigid limit the study's kappa approximates)
+The reference of the dt axis is run twice, the second time with dt 1.001 times larger:
+the difference of the two (chaos makes them two samples of the same statistics) is the
+noise floor below which an error means nothing.
+
+Observables: e_iso and Z* after S5; tau/sigma_n at its peak, gamma at the peak, steady
+tau/sigma_n (mean over gamma >= 2/3 gamma_max), eps_v at gamma_max. Cost: particle-steps and
+wall seconds of the stage that produced the observable.
+
+Writes OUT/trade.csv, OUT/trade.md and OUT/pareto-<observable>.png; every point runs in
+OUT/points/<sample>/<name> (resumable: complete points are skipped, interrupted ones resumed
+from their checkpoints). --smoke runs a miniature of the same sweep (64 discs, a few
+points) for CI.
+Usage: trade.py [--bin gdem-run] [--out DIR] [--jobs N] [--axes dt,I,kappa]
+                [--samples B-0.5,B-0] [--smoke]"""
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+from study import command, complete  # noqa: E402
+
+# name: (column, error kind: "abs" or "rel", stage it comes from)
+OBSERVABLES = {
+    "e_iso": ("void_ratio", "abs", "prep"),
+    "z_star": ("coordination", "abs", "prep"),
+    "peak": ("tau_over_sigma_n_max", "rel", "shear"),
+    "gamma_peak": ("gamma_at_peak", "abs", "shear"),
+    "steady": ("steady", "rel", "shear"),
+    "eps_v": ("eps_v_final", "abs", "shear"),
+}
+INTEGRATORS = ("gear3", "velocity_verlet", "symplectic_euler")
+
+
+def settings(smoke):
+    """The sweep's sizes: the full sweep or CI's miniature of it."""
+    if smoke:
+        return dict(dt={"gear3": [0.01, 0.02, 0.06, 0.11], "velocity_verlet": [0.02, 0.2],
+                        "symplectic_euler": [0.02]},
+                    dt_reference=0.01, inertial=[1e-2, 3e-3], kappa=[1e3, 1e4],
+                    i_dt=1e-2, gamma_max=0.06, s5_steps=1e6)
+    return dict(dt={"gear3": [0.005, 0.01, 0.02, 0.04, 0.07, 0.11],
+                    "velocity_verlet": [0.01, 0.02, 0.04, 0.08, 0.16, 0.21, 0.32],
+                    "symplectic_euler": [0.01, 0.02, 0.04, 0.08, 0.16, 0.21, 0.32]},
+                dt_reference=0.005, inertial=[1e-2, 3e-3, 1e-3, 5e-4, 1e-4],
+                kappa=[1e3, 1e4, 1e5], i_dt=1e-2, gamma_max=0.3, s5_steps=4e6)
+
+
+def run(binary, protocol, run_dir):
+    """Runs (or resumes) one protocol; returns its summary and the tail of its log."""
+    os.makedirs(run_dir, exist_ok=True)
+    if not complete(os.path.dirname(run_dir), os.path.basename(run_dir)):
+        path = os.path.join(run_dir, "protocol.json")
+        with open(path, "w") as f:
+            json.dump(protocol, f, indent=1)
+        with open(os.path.join(run_dir, "log.txt"), "a") as log:
+            subprocess.call(command(binary, path, run_dir), stdout=log, stderr=log)
+    try:
+        with open(os.path.join(run_dir, "summary.json")) as f:
+            summary = json.load(f)
+    except (OSError, ValueError):
+        summary = {}
+    with open(os.path.join(run_dir, "log.txt")) as f:
+        lines = [ln.strip() for ln in f.read().replace("\r", "\n").split("\n") if ln.strip()]
+    return summary, (lines[-1] if lines else "")
+
+
+def base_samples(binary, out, smoke):
+    """The S4 state every point starts from: the quick study's prep-A-0, dilated and shaken
+    (as prep-B-* does before its S5), or for --smoke a 64-disc miniature."""
+    base = os.path.join(out, "base")
+    if smoke:
+        doc = {"particles": {"count": 64, "seed": 3},
+               "stages": [{"type": "lattice"}, {"type": "shake", "diameters": 5},
+                          {"type": "compress", "mu": 0.0, "zeta": 0.95}, {"type": "dilate"},
+                          {"type": "shake", "diameters": 5, "name": "S4"}]}
+    else:
+        with open(os.path.join(ROOT, "examples/paper/quick/prep-A-0.json")) as f:
+            a0 = json.load(f)
+        s, why = run(binary, a0, os.path.join(base, "prep-A-0"))
+        if "final_state" not in s:
+            sys.exit(f"trade: the base sample prep-A-0 failed: {why}")
+        doc = {"particles": {"from": os.path.join(base, "prep-A-0", "state.json")},
+               "model": a0.get("model", {}),
+               "stages": [{"type": "dilate", "name": "S3"},
+                          {"type": "shake", "diameters": 100, "name": "S4"}]}
+    s, why = run(binary, doc, os.path.join(base, "S4"))
+    if "final_state" not in s:
+        sys.exit(f"trade: the base sample S4 failed: {why}")
+    return os.path.join(base, "S4", "state.json")
+
+
+def points(cfg, axes):
+    """Every point of the sweep: (name, axis, integrator, dt_factor, I, kappa, prep name).
+    A point's preparation is shared by every point with the same integrator, dt and kappa."""
+    pts = []
+
+    def add(axis, integ, f, inertial, kappa, name=None):
+        prep = f"prep-{integ}-f{f:g}-k{kappa:g}"
+        pts.append(dict(name=name or f"{prep}-I{inertial:g}", axis=axis, integrator=integ,
+                        dt_factor=f, inertial=inertial, kappa=kappa, prep=prep))
+
+    if "dt" in axes:
+        for integ, fs in cfg["dt"].items():
+            for f in fs:
+                add("dt", integ, f, cfg["i_dt"], 1e4)
+        add("dt", "gear3", cfg["dt_reference"] * 1.001, cfg["i_dt"], 1e4)  # the noise twin
+    if "I" in axes:
+        for inertial in cfg["inertial"]:
+            add("I", "gear3", 0.02, inertial, 1e4)
+    if "kappa" in axes:
+        for kappa in cfg["kappa"]:
+            add("kappa", "gear3", 0.02, cfg["i_dt"], kappa)
+    return pts
+
+
+def protocol(pt, start, mu, cfg, stage):
+    model = {"kappa": pt["kappa"], "sigma0": 1.0, "kt_over_kn": 1.0, "zeta": 0.7}
+    doc = {"particles": {"from": start}, "model": model, "integrator": pt["integrator"],
+           "dt_factor": pt["dt_factor"], "allow_unstable_dt": True}
+    if stage == "prep":
+        # A budget of physical time (s5_steps at dt factor 0.02 and kappa 1e4, 5 times what
+        # the quick study's S5 takes): past the stability bound a compression may rattle
+        # without end instead of blowing up.
+        budget = int(cfg["s5_steps"] * 0.02 / pt["dt_factor"] * math.sqrt(pt["kappa"] / 1e4))
+        doc["stages"] = [{"type": "compress", "name": "S5", "zeta": 0.95, "mu": mu,
+                          "equilibrium": {"max_steps": budget}}]
+    else:
+        doc["stages"] = [{"type": "shear", "name": "shear", "inertial_number": pt["inertial"],
+                          "gamma_max": cfg["gamma_max"], "mu": mu}]
+    return doc
+
+
+def steady(run_dir, stage, gamma_from):
+    with open(os.path.join(run_dir, stage["time_series"])) as f:
+        rows = [r for r in csv.DictReader(f) if float(r["gamma"]) >= gamma_from]
+    return sum(float(r["tau_over_sigma_n"]) for r in rows) / len(rows) if rows else float("nan")
+
+
+def measure(binary, out, sample, mu, start, pt, cfg, n):
+    """Runs a point's preparation (if not shared and done) and shear; returns its row."""
+    folder = os.path.join(out, "points", sample)
+    row = dict(sample=sample, **{k: pt[k] for k in
+                                 ("name", "axis", "integrator", "dt_factor", "inertial", "kappa")})
+    prep_dir = os.path.join(folder, pt["prep"])
+    s, why = run(binary, protocol(pt, start, mu, cfg, "prep"), prep_dir)
+    with open(os.path.join(prep_dir, "log.txt")) as f:  # gdem-run's warning (allow_unstable_dt)
+        row["past_bound"] = "past the stability limit" in f.read()
+    if "final_state" not in s:
+        row.update(status="failed in S5: " + why)
+        return row
+    st = s["stages"][-1]
+    row.update(void_ratio=st["void_ratio"], coordination=st["coordination"],
+               prep_particle_steps=st["steps"] * n, prep_wall_seconds=st["wall_seconds"],
+               converged=st.get("converged", True))
+    shear_dir = os.path.join(folder, pt["name"])
+    s, why = run(binary, protocol(pt, os.path.join(prep_dir, "state.json"), mu, cfg, "shear"),
+                 shear_dir)
+    if "final_state" not in s:
+        row.update(status="failed in shear: " + why)
+        return row
+    st = s["stages"][-1]
+    row.update(tau_over_sigma_n_max=st["tau_over_sigma_n_max"], gamma_at_peak=st["gamma_at_peak"],
+               eps_v_final=st["eps_v_final"],
+               steady=steady(shear_dir, st, 2.0 / 3.0 * cfg["gamma_max"]),
+               shear_particle_steps=st["steps"] * n, shear_wall_seconds=st["wall_seconds"],
+               status="ok" if row["converged"] else "S5 equilibrium not reached")
+    return row
+
+
+def reference_of(row, rows, cfg):
+    """The converged reference of the point's axis, among rows of the same sample."""
+    same = [r for r in rows if r["sample"] == row["sample"] and r["axis"] == row["axis"]]
+    if row["axis"] == "dt":
+        want = lambda r: r["integrator"] == "gear3" and r["dt_factor"] == cfg["dt_reference"]
+    elif row["axis"] == "I":
+        want = lambda r: r["inertial"] == min(cfg["inertial"])
+    else:
+        want = lambda r: r["kappa"] == max(cfg["kappa"])
+    ref = [r for r in same if want(r) and r.get("status") == "ok"]
+    return ref[0] if ref else None
+
+
+def add_errors(rows, cfg):
+    for r in rows:
+        ref = reference_of(r, rows, cfg)
+        r["role"] = "reference" if ref is r else (
+            "noise twin" if r["axis"] == "dt" and r["dt_factor"] == cfg["dt_reference"] * 1.001
+            else "")
+        for name, (col, kind, _) in OBSERVABLES.items():
+            if ref is None or col not in r:
+                r["err_" + name] = ""
+                continue
+            d = abs(r[col] - ref[col])
+            r["err_" + name] = d / abs(ref[col]) if kind == "rel" else d
+
+
+def write_csv(path, rows):
+    cols = ["sample", "axis", "role", "name", "integrator", "dt_factor", "inertial", "kappa",
+            "past_bound", "status",
+            "void_ratio", "coordination", "tau_over_sigma_n_max", "gamma_at_peak", "steady",
+            "eps_v_final"] + ["err_" + k for k in OBSERVABLES] + \
+           ["prep_particle_steps", "prep_wall_seconds", "shear_particle_steps",
+            "shear_wall_seconds"]
+    tmp = path + ".tmp"
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+def fmt(x, kind="g"):
+    if x == "" or x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    if kind == "%":
+        return f"{100 * x:.2f} %"
+    return f"{x:.4g}"
+
+
+def write_markdown(path, rows):
+    lines = ["| sample | axis | integrator | dt f | I | kappa | role | e_iso (err) | Z* (err) | "
+             "peak tau/sn (rel err) | gamma peak (err) | steady tau/sn (rel err) | "
+             "eps_v (err) | particle-steps S5 / shear | wall s S5 / shear | status |",
+             "|" + " --- |" * 16]
+    for r in rows:
+        def cell(col, err, kind="g"):
+            return f"{fmt(r.get(col))} ({fmt(r.get(err), kind)})" if col in r else "-"
+        lines.append(
+            f"| {r['sample']} | {r['axis']} | {r['integrator']} | {r['dt_factor']:g} | "
+            f"{r['inertial']:g} | {r['kappa']:g} | {r.get('role', '')}"
+            f"{' (past bound)' if r.get('past_bound') else ''} | {cell('void_ratio', 'err_e_iso')} | "
+            f"{cell('coordination', 'err_z_star')} | "
+            f"{cell('tau_over_sigma_n_max', 'err_peak', '%')} | "
+            f"{cell('gamma_at_peak', 'err_gamma_peak')} | {cell('steady', 'err_steady', '%')} | "
+            f"{cell('eps_v_final', 'err_eps_v')} | {fmt(r.get('prep_particle_steps'))} / "
+            f"{fmt(r.get('shear_particle_steps'))} | {fmt(r.get('prep_wall_seconds'))} / "
+            f"{fmt(r.get('shear_wall_seconds'))} | {r['status']} |")
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+
+
+def plot(out, rows, cfg):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    markers = {"gear3": "o", "velocity_verlet": "s", "symplectic_euler": "^"}
+    for name, (_, kind, stage) in OBSERVABLES.items():
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        for sample in sorted({r["sample"] for r in rows}):
+            for axis in ("dt", "I", "kappa"):
+                for integ in INTEGRATORS:
+                    pts = [r for r in rows if r["sample"] == sample and r["axis"] == axis and
+                           r["integrator"] == integ and r["err_" + name] not in ("", None) and
+                           r["err_" + name] > 0 and f"{stage}_particle_steps" in r]
+                    if not pts:
+                        continue
+                    ax.loglog([r[f"{stage}_particle_steps"] for r in pts],
+                              [r["err_" + name] for r in pts], markers[integ], ls="none",
+                              label=f"{sample} {axis} {integ}")
+                    for r in pts:
+                        key = {"dt": "dt_factor", "I": "inertial", "kappa": "kappa"}[axis]
+                        ax.annotate(f"{r[key]:g}", (r[f"{stage}_particle_steps"], r["err_" + name]),
+                                    fontsize=6, xytext=(2, 2), textcoords="offset points")
+        ax.set_xlabel(f"cost: particle-steps of {'S5' if stage == 'prep' else 'the shear'}")
+        ax.set_ylabel(f"{'relative ' if kind == 'rel' else ''}error in {name}")
+        ax.set_title(f"speed-accuracy trade: {name}")
+        ax.legend(fontsize=6)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, f"pareto-{name}.png"), dpi=120)
+        plt.close(fig)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bin", default=os.path.join(ROOT, "build", "examples", "gdem-run"))
+    ap.add_argument("--out", default="out/trade")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--axes", default="dt,I,kappa")
+    ap.add_argument("--samples", default="B-0.5,B-0")
+    ap.add_argument("--smoke", action="store_true")
+    a = ap.parse_args()
+    cfg = settings(a.smoke)
+    axes = set(a.axes.split(","))
+    if not axes <= {"dt", "I", "kappa"}:
+        sys.exit(f"trade: --axes: unknown axis in {a.axes} (dt, I, kappa)")
+    mus = {}
+    for s in a.samples.split(","):
+        if not s.startswith("B-"):
+            sys.exit(f"trade: --samples: {s}: expected B-<mu>")
+        mus[s] = float(s[2:])
+    out = os.path.abspath(a.out)
+    os.makedirs(out, exist_ok=True)
+    start = base_samples(a.bin, out, a.smoke)
+    with open(start) as f:
+        n = len(json.load(f)["discs"]["radius"])
+    pts = points(cfg, axes)
+    # Cheap points first, so that an interrupted sweep has the most results; a preparation
+    # shared by several points runs once (the points of one preparation go to one worker).
+    cost = lambda p: 1.0 / (p["dt_factor"] * p["inertial"]) * math.sqrt(p["kappa"])
+    groups = {}
+    for s in mus:
+        for p in pts:
+            groups.setdefault((s, p["prep"]), []).append(p)
+    order = sorted(groups.items(), key=lambda kv: min(cost(p) for p in kv[1]))
+    rows = []
+
+    def work(item):
+        (s, _), group = item
+        done = []
+        for p in sorted(group, key=cost):
+            r = measure(a.bin, out, s, mus[s], start, p, cfg, n)
+            print(f"trade: {s} {p['name']}: {r['status']}", file=sys.stderr, flush=True)
+            done.append(r)
+        return done
+
+    with ThreadPoolExecutor(max_workers=a.jobs) as pool:
+        for done in pool.map(work, order):
+            rows.extend(done)
+            add_errors(rows, cfg)
+            write_csv(os.path.join(out, "trade.csv"), rows)
+    rows.sort(key=lambda r: (r["sample"], r["axis"], r["integrator"], r["dt_factor"],
+                             -r["inertial"], r["kappa"]))
+    add_errors(rows, cfg)
+    write_csv(os.path.join(out, "trade.csv"), rows)
+    write_markdown(os.path.join(out, "trade.md"), rows)
+    plot(out, rows, cfg)
+    print(f"trade: {len(rows)} points in {out}/trade.csv, trade.md, pareto-*.png",
+          file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,53 @@
+#!/usr/bin/env python3
+"""The trade sweep's miniature (bench/trade --smoke): every point has a row in the CSV and
+the Markdown table, references have zero error, a point past the stability bound is marked,
+one Pareto plot per observable is drawn, and the miniature's physics holds (frictionless
+packings near isostatic Z* = 4, frictional ones below it and with higher steady friction).
+Usage: trade_smoke.py ROOT GDEM_RUN OUT"""
+import csv
+import os
+import shutil
+import subprocess
+import sys
+
+root, binary, out = sys.argv[1:4]
+shutil.rmtree(out, ignore_errors=True)  # the sweep resumes: start from nothing
+subprocess.run([os.path.join(root, "bench", "trade"), "--smoke", "--bin", binary, "--out", out,
+                "--jobs", "2"], check=True)
+with open(os.path.join(out, "trade.csv")) as f:
+    rows = list(csv.DictReader(f))
+failures = []
+
+
+def check(ok, what):
+    if not ok:
+        failures.append(what)
+
+
+# 2 samples x (dt: 4 + 2 + 1 + twin, I: 2, kappa: 2) points
+check(len(rows) == 2 * 12, f"expected 24 rows, got {len(rows)}")
+with open(os.path.join(out, "trade.md")) as f:
+    check(len(f.read().strip().split("\n")) == len(rows) + 2, "trade.md: one line per point")
+for r in rows:
+    if r["role"] == "reference":
+        for k in ("e_iso", "z_star", "peak", "gamma_peak", "steady", "eps_v"):
+            check(float(r["err_" + k]) == 0.0, f"{r['name']}: reference error {k} not 0")
+    elif r["status"] == "ok":
+        check(all(r["err_" + k] != "" and float(r["err_" + k]) >= 0.0
+                  for k in ("e_iso", "peak")), f"{r['name']}: no error measured")
+    past = r["integrator"] == "gear3" and float(r["dt_factor"]) > 0.1
+    check((r["past_bound"] == "True") == past, f"{r['name']}: past_bound {r['past_bound']}")
+refs = {(r["sample"], r["axis"]): r for r in rows if r["role"] == "reference"}
+check(len(refs) == 6, f"expected a reference per sample and axis, got {sorted(refs)}")
+b0, b5 = refs.get(("B-0", "dt")), refs.get(("B-0.5", "dt"))
+if b0 and b5:
+    check(abs(float(b0["coordination"]) - 4.0) < 0.15, f"B-0 Z* {b0['coordination']}")
+    check(float(b5["coordination"]) < float(b0["coordination"]) - 0.3, "B-0.5 Z* not below B-0")
+    check(float(b5["steady"]) > float(b0["steady"]) + 0.1, "B-0.5 not more frictional than B-0")
+for k in ("e_iso", "z_star", "peak", "gamma_peak", "steady", "eps_v"):
+    p = os.path.join(out, f"pareto-{k}.png")
+    check(os.path.exists(p) and os.path.getsize(p) > 1000, f"{p} missing")
+if failures:
+    print("trade smoke test failed:\n  " + "\n  ".join(failures))
+    sys.exit(1)
+print(f"trade smoke test: {len(rows)} points, references exact, plots drawn")
