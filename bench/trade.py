@@ -33,7 +33,8 @@ import math
 import os
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
+import threading
+from concurrent.futures import ThreadPoolExecutor, as_completed
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
@@ -156,8 +157,9 @@ def steady(run_dir, stage, gamma_from):
     return sum(float(r["tau_over_sigma_n"]) for r in rows) / len(rows) if rows else float("nan")
 
 
-def measure(binary, out, sample, mu, start, pt, cfg, n):
-    """Runs a point's preparation (if not shared and done) and shear; returns its row."""
+def measure(binary, out, sample, mu, start, pt, cfg, n, prep_only=False):
+    """Runs a point's preparation (unless done: points share them) and shear; returns its
+    row, without a status after the preparation alone (prep_only) if that succeeded."""
     folder = os.path.join(out, "points", sample)
     row = dict(sample=sample, **{k: pt[k] for k in
                                  ("name", "axis", "integrator", "dt_factor", "inertial", "kappa")})
@@ -172,6 +174,8 @@ def measure(binary, out, sample, mu, start, pt, cfg, n):
     row.update(void_ratio=st["void_ratio"], coordination=st["coordination"],
                prep_particle_steps=st["steps"] * n, prep_wall_seconds=st["wall_seconds"],
                converged=st.get("converged", True))
+    if prep_only:
+        return row
     shear_dir = os.path.join(folder, pt["name"])
     s, why = run(binary, protocol(pt, os.path.join(prep_dir, "state.json"), mu, cfg, "shear"),
                  shear_dir)
@@ -317,28 +321,26 @@ def main():
     with open(start) as f:
         n = len(json.load(f)["discs"]["radius"])
     pts = points(cfg, axes)
-    # Cheap points first, so that an interrupted sweep has the most results; a preparation
-    # shared by several points runs once (the points of one preparation go to one worker).
-    cost = lambda p: 1.0 / (p["dt_factor"] * p["inertial"]) * math.sqrt(p["kappa"])
-    groups = {}
-    for s in mus:
-        for p in pts:
-            groups.setdefault((s, p["prep"]), []).append(p)
-    order = sorted(groups.items(), key=lambda kv: min(cost(p) for p in kv[1]))
+    # Cheapest points first (the shear's steps scale as sqrt(kappa) / (dt I)), so that an
+    # interrupted sweep has the most results; a preparation shared by several points runs
+    # once: a point waits for the lock of its preparation.
+    cost = lambda p: math.sqrt(p["kappa"]) / (p["dt_factor"] * p["inertial"])
+    tasks = sorted(((s, p) for s in mus for p in pts), key=lambda t: cost(t[1]))
+    locks = {(s, p["prep"]): threading.Lock() for s, p in tasks}
     rows = []
 
-    def work(item):
-        (s, _), group = item
-        done = []
-        for p in sorted(group, key=cost):
+    def work(task):
+        s, p = task
+        with locks[(s, p["prep"])]:
+            r = measure(a.bin, out, s, mus[s], start, p, cfg, n, prep_only=True)
+        if r.get("status") is None:
             r = measure(a.bin, out, s, mus[s], start, p, cfg, n)
-            print(f"trade: {s} {p['name']}: {r['status']}", file=sys.stderr, flush=True)
-            done.append(r)
-        return done
+        print(f"trade: {s} {p['name']}: {r['status']}", file=sys.stderr, flush=True)
+        return r
 
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        for done in pool.map(work, order):
-            rows.extend(done)
+        for future in as_completed([pool.submit(work, t) for t in tasks]):
+            rows.append(future.result())
             add_errors(rows, cfg)
             write_csv(os.path.join(out, "trade.csv"), rows)
     rows.sort(key=lambda r: (r["sample"], r["axis"], r["integrator"], r["dt_factor"],
