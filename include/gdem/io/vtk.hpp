@@ -12,6 +12,7 @@
 
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "gdem/core/minimum_image.hpp"
@@ -57,8 +58,16 @@ inline std::string vtk_piece(std::size_t points, std::size_t verts, std::size_t 
          "\" NumberOfLines=\"" + std::to_string(lines) +
          "\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
 }
-inline const char* vtk_end() {
-  return "</Piece>\n</PolyData>\n</VTKFile>\n";
+// The points and their cells ("Verts" or "Lines"), then the end of the document.
+inline std::string vtk_geometry(std::string& out, const std::vector<double>& x, const char* cells,
+                                const std::vector<long>& conn, const std::vector<long>& off) {
+  out += "<Points>\n";
+  vtk_array(out, "Float64", "position", 3, x);
+  out += std::string("</Points>\n<") + cells + ">\n";
+  vtk_indices(out, "connectivity", conn);
+  vtk_indices(out, "offsets", off);
+  out += std::string("</") + cells + ">\n</Piece>\n</PolyData>\n</VTKFile>\n";
+  return std::move(out);
 }
 }  // namespace detail
 
@@ -96,13 +105,8 @@ std::string vtk_discs(const Sim& sim) {
   detail::vtk_array(out, "Float64", "force", 3, f);
   detail::vtk_array(out, "Float64", "stress", 9, st);
   detail::vtk_array(out, "Float64", "contacts", 1, contacts);
-  out += "</PointData>\n<Points>\n";
-  detail::vtk_array(out, "Float64", "position", 3, x);
-  out += "</Points>\n<Verts>\n";
-  detail::vtk_indices(out, "connectivity", conn);
-  detail::vtk_indices(out, "offsets", off);
-  out += "</Verts>\n";
-  return out + detail::vtk_end();
+  out += "</PointData>\n";
+  return detail::vtk_geometry(out, x, "Verts", conn, off);
 }
 
 /// The contact network of `sim` (its last force evaluation) as a .vtp document.
@@ -134,13 +138,8 @@ std::string vtk_contacts(const Sim& sim) {
   detail::vtk_array(out, "Float64", "force", 3, force);
   detail::vtk_array(out, "Float64", "i", 1, ci);
   detail::vtk_array(out, "Float64", "j", 1, cj);
-  out += "</CellData>\n<Points>\n";
-  detail::vtk_array(out, "Float64", "position", 3, x);
-  out += "</Points>\n<Lines>\n";
-  detail::vtk_indices(out, "connectivity", conn);
-  detail::vtk_indices(out, "offsets", off);
-  out += "</Lines>\n";
-  return out + detail::vtk_end();
+  out += "</CellData>\n";
+  return detail::vtk_geometry(out, x, "Lines", conn, off);
 }
 
 /// A ParaView collection (.pvd): the files with their times, in order.
