@@ -93,7 +93,7 @@ Options parse(int argc, char** argv) {
   }
   if (o.state.empty()) usage("--state is required");
   if (o.tile < 1 || o.steps < 1) usage("--tile and --steps must be positive");
-  if (o.threads != 1) usage("--threads: only 1 thread is implemented so far");
+  if (o.threads < 1) usage("--threads must be at least 1");
   if (o.law != "frictional" && o.law != "frictionless") usage("bad --law " + o.law);
   if (o.cell != "fixed" && o.cell != "shear") usage("bad --cell " + o.cell);
   if (o.search != "verlet" && o.search != "cell") usage("bad --search " + o.search);
@@ -167,6 +167,7 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
   }
   Sim sim(Law(prm), std::move(cell), std::move(search),
           protocol::to_particles<Law::produces_torque>(st), dt);
+  sim.set_threads(o.threads);  // an OpenMP build; otherwise more than 1 is refused
   sim.run(std::size_t(std::min<long>(o.steps / 10 + 1, 200)));  // warm up
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(std::size_t(o.steps));

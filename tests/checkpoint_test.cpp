@@ -99,3 +99,35 @@ BOOST_AUTO_TEST_CASE(damaged_state_is_refused_with_its_path) {
   history["history"].push_back(0.0);
   expect_error(history, "$.history");
 }
+
+BOOST_AUTO_TEST_CASE(threaded_runs_repeat_bit_for_bit_and_agree_with_one_thread) {
+  // Threads (OpenMP builds): the same thread count gives the same trajectory, bit for bit,
+  // whatever the timing; another count changes only the order of the force sums.
+  using Step = integrate::VelocityVerlet;
+  auto serial = sheared_sample<Step>();
+  BOOST_CHECK_THROW(serial.set_threads(0), std::invalid_argument);
+#ifdef _OPENMP
+  auto a = sheared_sample<Step>(), b = sheared_sample<Step>();
+  a.set_threads(2);
+  b.set_threads(2);
+  serial.run(1);
+  a.run(1);
+  b.run(1);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.particles().size(); ++i) {
+    const double scale = 1.0 + serial.particles().f[i].norm();
+    worst = std::max(worst, (a.particles().f[i] - serial.particles().f[i]).norm() / scale);
+  }
+  BOOST_TEST_MESSAGE("2 threads against 1, step 1: forces differ by " << worst);
+  BOOST_TEST(worst < 1e-12);
+  for (int round = 0; round < 3; ++round) {
+    a.run(1000);
+    b.run(1000);
+    require_identical(a, b);
+  }
+  BOOST_TEST(a.pairs().size() > 200u);  // a dense sample, many contacts per thread
+#else
+  BOOST_CHECK_THROW(serial.set_threads(2), std::invalid_argument);
+  BOOST_TEST_MESSAGE("built without OpenMP: one thread only");
+#endif
+}

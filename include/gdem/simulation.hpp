@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <exception>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -18,6 +19,7 @@
 #include "gdem/core/contact_kinematics.hpp"
 #include "gdem/core/minimum_image.hpp"
 #include "gdem/core/pair_list.hpp"
+#include "gdem/core/parallel.hpp"
 #include "gdem/core/particles.hpp"
 #include "gdem/io/archive.hpp"
 
@@ -96,6 +98,7 @@ class Simulation {
   }
 
   void step() {
+    if (threads_ > 1) return step_in_team();
     Step::predict(p_, step_data_, dt_, cell_.h_inv());
     if constexpr (Cell::deforming) {
       if (const int k = cell_.predict(dt_); k != 0) {
@@ -217,6 +220,17 @@ class Simulation {
   }
   double time() const { return time_; }
 
+  /// Threads for the contact loop (OpenMP builds, `-fopenmp`; 1 otherwise). The trajectory
+  /// depends on the count, never on timing: each thread sums a fixed block of the pair list
+  /// and the blocks are added in order.
+  void set_threads(int n) {
+    if (n < 1) throw std::invalid_argument("simulation: threads must be at least 1");
+    if (n > 1 && !parallel::available)
+      throw std::invalid_argument("simulation: built without OpenMP, only 1 thread");
+    threads_ = n;
+  }
+  int threads() const { return threads_; }
+
   /// The deepest contact of the last force evaluation: overlap / smaller radius, and its pair.
   struct DeepestContact {
     double ratio = 0.0;
@@ -308,14 +322,140 @@ class Simulation {
   // Contact forces at the current positions in cell h. `step` is the time the springs
   // advance by (the step dt, or 0 to re-evaluate the current state: then no history is
   // written, not even erased); the affine part of the slip is step L r.
+  //
+  // With several threads (set_threads), thread t takes the t-th contiguous block of the pair
+  // list and sums its forces, torques and virial into its own buffers; the buffers are then
+  // added in thread order. The result depends on the thread count (the order of the sums)
+  // and on nothing else: the same count gives the same trajectory, bit for bit.
   void compute_forces(double step, const Mat2& h) {
-    for (auto& f : p_.f) f.setZero();
-    if constexpr (rotating) std::fill(p_.angular.torque.begin(), p_.angular.torque.end(), 0.0);
-    Mat2 virial = Mat2::Zero();
-    [[maybe_unused]] const Mat2 l = cell_.velocity_gradient();
+    const std::size_t n_pairs = pairs_.size();
+    const Mat2 l = cell_.velocity_gradient();
     const bool advance = step != 0.0;
+    if (threads_ == 1) {
+      Accumulator acc{p_.f, torque_view(p_)};
+      acc.clear();
+      contacts(0, n_pairs, step, h, l, advance, acc);
+      if (acc.coincident) throw_coincident(acc.ci, acc.cj);
+      contact_virial_ = acc.virial;
+      deepest_ = acc.deepest;
+      return;
+    }
+    prepare_team();
+    GDEM_PRAGMA(omp parallel num_threads(threads_))
+    forces_in_team(step, h, l, advance);
+    finish_forces();
+  }
+
+  // One step with a team of threads: the steppers' per-disc loops are shared out in static
+  // blocks (GDEM_FOR_EACH_DISC), the cell and the neighbour search run on one thread, the
+  // contacts as in compute_forces. Exceptions are carried out of the team and rethrown.
+  void step_in_team() {
+    prepare_team();
+    std::exception_ptr error;
+    GDEM_PRAGMA(omp parallel num_threads(threads_)) {
+      Step::predict(p_, step_data_, dt_, cell_.h_inv());
+      GDEM_PRAGMA(omp single)
+      try {
+        if constexpr (Cell::deforming) {
+          if (const int k = cell_.predict(dt_); k != 0) {
+            for (auto& s : p_.s) s.x() += k * s.y();
+            search_.invalidate();
+          }
+        }
+        refresh_neighbours();
+      } catch (...) {
+        error = std::current_exception();
+      }
+      if (!error) {  // read by every thread after the single's barrier: all take one branch
+        forces_in_team(dt_, cell_.h(), cell_.velocity_gradient(), true);
+        Step::correct(p_, step_data_, dt_, cell_.h_inv());
+      }
+    }
+    if (error) std::rethrow_exception(error);
+    finish_forces();
+    if constexpr (Cell::deforming) cell_.correct(stress(), dt_);
+    time_ += dt_;
+    ++steps_;
+  }
+
+  // Per-thread buffers for the contact sums, sized for the discs (no allocation once sized).
+  void prepare_team() {
+    buffers_.resize(std::size_t(threads_));
+    accumulators_.clear();
+    for (auto& b : buffers_) {
+      b.f.resize(p_.size());
+      if constexpr (rotating) b.torque.resize(p_.size());
+      accumulators_.push_back(Accumulator{b.f, b.torque});
+    }
+  }
+
+  // Run by every thread of a team: thread t sums the t-th contiguous block of the pair list
+  // into its buffers; then the discs' forces are the buffers added in thread order.
+  void forces_in_team(double step, const Mat2& h, const Mat2& l, bool advance) {
+    const auto nt = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
+    const std::size_t n_pairs = pairs_.size();
+    Accumulator& acc = accumulators_[t];
+    acc.clear();
+    contacts(n_pairs * t / nt, n_pairs * (t + 1) / nt, step, h, l, advance, acc);
+    GDEM_PRAGMA(omp barrier)
+    GDEM_FOR_EACH_DISC
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      Vec2 f = accumulators_[0].f[i];
+      for (std::size_t u = 1; u < nt; ++u) f += accumulators_[u].f[i];
+      p_.f[i] = f;
+      if constexpr (rotating) {
+        double m = accumulators_[0].torque[i];
+        for (std::size_t u = 1; u < nt; ++u) m += accumulators_[u].torque[i];
+        p_.angular.torque[i] = m;
+      }
+    }
+  }
+
+  // After a team's contacts: the virial and the deepest contact, in thread order.
+  void finish_forces() {
+    Mat2 virial = Mat2::Zero();
     DeepestContact deepest;
-    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    for (const auto& a : accumulators_) {
+      if (a.coincident) throw_coincident(a.ci, a.cj);
+      virial += a.virial;
+      if (a.deepest.ratio > deepest.ratio) deepest = a.deepest;
+    }
+    contact_virial_ = virial;
+    deepest_ = deepest;
+  }
+
+  // Where one thread's contacts go: forces, torques (rotating scenes), virial, deepest
+  // contact, and a coincident pair if one was met (thrown after the loop, outside threads).
+  using TorqueView = std::conditional_t<rotating, std::vector<double>&, detail::NoStorage>;
+  struct Accumulator {
+    std::vector<Vec2>& f;
+    [[no_unique_address]] TorqueView torque;
+    Mat2 virial = Mat2::Zero();
+    DeepestContact deepest{};
+    bool coincident = false;
+    std::size_t ci = 0, cj = 0;
+    void clear() {
+      for (auto& x : f) x.setZero();
+      if constexpr (rotating) std::fill(torque.begin(), torque.end(), 0.0);
+    }
+  };
+  static TorqueView torque_view(ParticleState& p) {
+    if constexpr (rotating)
+      return p.angular.torque;
+    else
+      return {};
+  }
+  struct ThreadBuffer {
+    std::vector<Vec2> f;
+    std::conditional_t<rotating, std::vector<double>, detail::NoStorage> torque;
+  };
+
+  // The contacts of pairs [k0, k1) of the list, summed into `acc`.
+  void contacts(std::size_t k0, std::size_t k1, double step, const Mat2& h,
+                [[maybe_unused]] const Mat2& l, [[maybe_unused]] bool advance, Accumulator& acc) {
+    Mat2 virial = Mat2::Zero();
+    DeepestContact deepest;
+    for (std::size_t k = k0; k < k1; ++k) {
       const auto i = pairs_.i[k], j = pairs_.j[k];
       const Vec2 r = h * (p_.s[j] - p_.s[i] + pairs_.shift[k]);
       const double d2 = r.squaredNorm();
@@ -326,7 +466,10 @@ class Simulation {
         pair_force_[k].setZero();
         continue;
       }
-      if (!(d2 > 0.0)) throw_coincident(i, j);
+      if (!(d2 > 0.0)) {
+        if (!acc.coincident) acc.coincident = true, acc.ci = i, acc.cj = j;
+        continue;
+      }
       const double d = std::sqrt(d2);
       const Vec2 n = r / d;
       if (const double ratio = (reach - d) / std::min(p_.radius[i], p_.radius[j]);
@@ -362,16 +505,16 @@ class Simulation {
       Vec2 fi = -c.fn * n;
       if constexpr (rotating) {
         fi += c.ft * t;
-        p_.angular.torque[i] += p_.radius[i] * c.ft;
-        p_.angular.torque[j] += p_.radius[j] * c.ft;
+        acc.torque[i] += p_.radius[i] * c.ft;
+        acc.torque[j] += p_.radius[j] * c.ft;
       }
-      p_.f[i] += fi;
-      p_.f[j] -= fi;
+      acc.f[i] += fi;
+      acc.f[j] -= fi;
       pair_force_[k] = fi;
       virial -= fi * r.transpose();
     }
-    contact_virial_ = virial;
-    deepest_ = deepest;
+    acc.virial = virial;
+    acc.deepest = deepest;
   }
 
   [[noreturn]] static void throw_coincident(std::size_t i, std::size_t j) {
@@ -391,6 +534,9 @@ class Simulation {
   [[no_unique_address]] HistoryStore new_history_{};
   std::vector<Vec2> pair_force_;
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
+  int threads_ = 1;
+  std::vector<ThreadBuffer> buffers_;  ///< per-thread force sums (threads_ > 1)
+  std::vector<Accumulator> accumulators_;
   Mat2 contact_virial_ = Mat2::Zero();
   DeepestContact deepest_;
   double dt_;

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "gdem/core/parallel.hpp"
 #include "gdem/core/types.hpp"
 
 namespace gdem {
@@ -81,9 +82,11 @@ struct Particles {
 template <bool R>
 void drift(Particles<R>& p, double dt, const Mat2& h_inv) {
   const Mat2 m = h_inv * dt;
+  GDEM_FOR_EACH_DISC
   for (std::size_t i = 0; i < p.size(); ++i) p.s[i] += m * p.v[i];
   if constexpr (R) {
     auto& a = p.angular;
+    GDEM_FOR_EACH_DISC
     for (std::size_t i = 0; i < p.size(); ++i) {
       a.dr[i] = dt * p.v[i];
       a.dtheta[i] = dt * a.omega[i];

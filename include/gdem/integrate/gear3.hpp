@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "gdem/concepts.hpp"
+#include "gdem/core/parallel.hpp"
 #include "gdem/core/particles.hpp"
 #include "gdem/integrate/stability.hpp"
 
@@ -84,6 +85,7 @@ struct Gear3 {
   template <bool R>
   static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv) {
     const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
+    GDEM_FOR_EACH_DISC
     for (std::size_t i = 0; i < p.size(); ++i) {
       const Vec2 dr = dt * p.v[i] + h2 * d.a[i] + h3 * d.b[i];
       p.s[i] += h_inv * dr;
@@ -94,6 +96,7 @@ struct Gear3 {
     if constexpr (R) {
       auto& an = p.angular;
       auto& g = d.angular;
+      GDEM_FOR_EACH_DISC
       for (std::size_t i = 0; i < p.size(); ++i) {
         // The rotation over the step, from the same Taylor series as the displacement.
         an.dtheta[i] = dt * an.omega[i] + h2 * g.alpha[i] + h3 * g.beta[i];
@@ -109,6 +112,7 @@ struct Gear3 {
     // b += (6 c3 / dt^3) D.
     const double kr = c0 * 0.5 * dt * dt, kv = c1 * 0.5 * dt, kb = 3.0 * c3 / dt;
     const Mat2 mr = kr * h_inv;
+    GDEM_FOR_EACH_DISC
     for (std::size_t i = 0; i < p.size(); ++i) {
       const Vec2 da = p.inv_mass[i] * p.f[i] - d.a[i];
       p.s[i] += mr * da;
@@ -119,6 +123,7 @@ struct Gear3 {
     if constexpr (R) {
       auto& an = p.angular;
       auto& g = d.angular;
+      GDEM_FOR_EACH_DISC
       for (std::size_t i = 0; i < p.size(); ++i) {
         const double da = an.inv_inertia[i] * an.torque[i] - g.alpha[i];
         an.omega[i] += kv * da;

@@ -4,6 +4,7 @@
 #include <cstddef>
 
 #include "gdem/concepts.hpp"
+#include "gdem/core/parallel.hpp"
 #include "gdem/core/particles.hpp"
 #include "gdem/integrate/stability.hpp"
 
@@ -43,9 +44,11 @@ struct SymplecticEuler {
 
   template <bool R>
   static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&) {
+    GDEM_FOR_EACH_DISC
     for (std::size_t i = 0; i < p.size(); ++i) p.v[i] += (dt * p.inv_mass[i]) * p.f[i];
     if constexpr (R) {
       auto& a = p.angular;
+      GDEM_FOR_EACH_DISC
       for (std::size_t i = 0; i < p.size(); ++i) a.omega[i] += dt * a.inv_inertia[i] * a.torque[i];
     }
   }

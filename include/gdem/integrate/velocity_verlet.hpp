@@ -4,6 +4,7 @@
 #include <cstddef>
 
 #include "gdem/concepts.hpp"
+#include "gdem/core/parallel.hpp"
 #include "gdem/core/particles.hpp"
 #include "gdem/integrate/stability.hpp"
 
@@ -48,9 +49,11 @@ struct VelocityVerlet {
  private:
   template <bool R>
   static void kick(Particles<R>& p, double tau) {
+    GDEM_FOR_EACH_DISC
     for (std::size_t i = 0; i < p.size(); ++i) p.v[i] += (tau * p.inv_mass[i]) * p.f[i];
     if constexpr (R) {
       auto& a = p.angular;
+      GDEM_FOR_EACH_DISC
       for (std::size_t i = 0; i < p.size(); ++i) a.omega[i] += tau * a.inv_inertia[i] * a.torque[i];
     }
   }

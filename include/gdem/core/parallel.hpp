@@ -1,0 +1,39 @@
+// Work sharing for OpenMP builds (-fopenmp): a Simulation with set_threads(n > 1) runs each
+// step in a team of threads, and the steppers' per-disc loops split over the team. Without
+// OpenMP the pragmas vanish and a team is the calling thread alone.
+#pragma once
+
+#ifdef _OPENMP
+#include <omp.h>
+#define GDEM_PRAGMA(x) _Pragma(#x)
+#else
+#define GDEM_PRAGMA(x)
+#endif
+
+/// Marks the next loop as shared out in static blocks among the team (an orphaned `omp for`,
+/// with its barrier at the end): the same block of discs goes to the same thread every time.
+/// Outside a parallel region the loop runs whole on the calling thread.
+#define GDEM_FOR_EACH_DISC GDEM_PRAGMA(omp for schedule(static))
+
+namespace gdem::parallel {
+
+/// Whether this build has OpenMP.
+#ifdef _OPENMP
+inline constexpr bool available = true;
+inline int team_size() {
+  return omp_get_num_threads();
+}
+inline int team_rank() {
+  return omp_get_thread_num();
+}
+#else
+inline constexpr bool available = false;
+inline int team_size() {
+  return 1;
+}
+inline int team_rank() {
+  return 0;
+}
+#endif
+
+}  // namespace gdem::parallel
