@@ -20,12 +20,15 @@ Observables: e_iso and Z* after S5; tau/sigma_n at its peak, gamma at the peak, 
 tau/sigma_n (mean over gamma >= 2/3 gamma_max), eps_v at gamma_max. Cost: particle-steps and
 wall seconds of the stage that produced the observable.
 
-Writes OUT/trade.csv, OUT/trade.md and OUT/pareto-<observable>.png; every point runs in
+Writes OUT/trade.csv, OUT/trade.md (with the noise floor), OUT/noise.json and
+OUT/pareto-<observable>.png; every point runs in
 OUT/points/<sample>/<name> (resumable: complete points are skipped, interrupted ones resumed
 from their checkpoints). --smoke runs a miniature of the same sweep (64 discs, a few
 points) for CI.
 Usage: trade.py [--bin gdem-run] [--out DIR] [--jobs N] [--axes dt,I,kappa]
-                [--samples B-0.5,B-0] [--smoke]"""
+                [--samples B-0.5,B-0] [--smoke] [--report]
+(--report: tables and plots from the points already complete, running nothing; safe beside
+a sweep in progress)"""
 import argparse
 import csv
 import json
@@ -66,8 +69,13 @@ def settings(smoke):
                 kappa=[1e3, 1e4, 1e5], i_dt=1e-2, gamma_max=0.3, s5_steps=4e6)
 
 
+REPORT_ONLY = False  # --report: read the points that are complete, run nothing
+
+
 def run(binary, protocol, run_dir):
     """Runs (or resumes) one protocol; returns its summary and the tail of its log."""
+    if REPORT_ONLY and not complete(os.path.dirname(run_dir), os.path.basename(run_dir)):
+        return {}, "not run yet (--report)"
     os.makedirs(run_dir, exist_ok=True)
     if not complete(os.path.dirname(run_dir), os.path.basename(run_dir)):
         path = os.path.join(run_dir, "protocol.json")
@@ -218,6 +226,26 @@ def add_errors(rows, cfg):
             r["err_" + name] = d / abs(ref[col]) if kind == "rel" else d
 
 
+def noise(rows):
+    """Per sample and observable, the noise floor of one sample's measurement: the spread
+    (standard deviation) of the dt axis's points within the bound, which differ by rounding
+    and time step only and, chaos amplifying any difference, are so many samples of the same
+    statistics; relative for the relative observables. Errors below it are not resolved."""
+    out = {}
+    for sample in sorted({r["sample"] for r in rows}):
+        pts = [r for r in rows if r["sample"] == sample and r["axis"] == "dt" and
+               r.get("status") == "ok" and not r.get("past_bound")]
+        out[sample] = {"points": len(pts)}
+        for name, (col, kind, _) in OBSERVABLES.items():
+            xs = [r[col] for r in pts if col in r]
+            if len(xs) < 3:
+                continue
+            mean = sum(xs) / len(xs)
+            sd = math.sqrt(sum((x - mean) ** 2 for x in xs) / (len(xs) - 1))
+            out[sample][name] = sd / abs(mean) if kind == "rel" else sd
+    return out
+
+
 def write_csv(path, rows):
     cols = ["sample", "axis", "role", "name", "integrator", "dt_factor", "inertial", "kappa",
             "past_bound", "status",
@@ -241,7 +269,7 @@ def fmt(x, kind="g"):
     return f"{x:.4g}"
 
 
-def write_markdown(path, rows):
+def write_markdown(path, rows, floor):
     lines = ["| sample | axis | integrator | dt f | I | kappa | role | e_iso (err) | Z* (err) | "
              "peak tau/sn (rel err) | gamma peak (err) | steady tau/sn (rel err) | "
              "eps_v (err) | particle-steps S5 / shear | wall s S5 / shear | status |",
@@ -259,13 +287,20 @@ def write_markdown(path, rows):
             f"{cell('eps_v_final', 'err_eps_v')} | {fmt(r.get('prep_particle_steps'))} / "
             f"{fmt(r.get('shear_particle_steps'))} | {fmt(r.get('prep_wall_seconds'))} / "
             f"{fmt(r.get('shear_wall_seconds'))} | {r['status']} |")
+    lines += ["", "Noise floor: spread (standard deviation) over the dt axis within the bound, "
+              "relative for tau/sn", "",
+              "| sample | points | " + " | ".join(OBSERVABLES) + " |",
+              "|" + " --- |" * (2 + len(OBSERVABLES))]
+    for sample, nf in floor.items():
+        lines.append(f"| {sample} | {nf['points']} | " + " | ".join(
+            fmt(nf.get(k), "%" if OBSERVABLES[k][1] == "rel" else "g") for k in OBSERVABLES) + " |")
     tmp = path + ".tmp"
     with open(tmp, "w") as f:
         f.write("\n".join(lines) + "\n")
     os.replace(tmp, path)
 
 
-def plot(out, rows, cfg):
+def plot(out, rows, floor):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -287,6 +322,9 @@ def plot(out, rows, cfg):
                         key = {"dt": "dt_factor", "I": "inertial", "kappa": "kappa"}[axis]
                         ax.annotate(f"{r[key]:g}", (r[f"{stage}_particle_steps"], r["err_" + name]),
                                     fontsize=6, xytext=(2, 2), textcoords="offset points")
+        for k, (sample, nf) in enumerate(floor.items()):
+            if name in nf:
+                ax.axhline(nf[name], color=f"C{k}", ls=":", lw=1, label=f"{sample} noise floor")
         ax.set_xlabel(f"cost: particle-steps of {'S5' if stage == 'prep' else 'the shear'}")
         ax.set_ylabel(f"{'relative ' if kind == 'rel' else ''}error in {name}")
         ax.set_title(f"speed-accuracy trade: {name}")
@@ -305,7 +343,11 @@ def main():
     ap.add_argument("--axes", default="dt,I,kappa")
     ap.add_argument("--samples", default="B-0.5,B-0")
     ap.add_argument("--smoke", action="store_true")
+    ap.add_argument("--report", action="store_true",
+                    help="write the tables and plots from the points already complete")
     a = ap.parse_args()
+    global REPORT_ONLY
+    REPORT_ONLY = a.report
     cfg = settings(a.smoke)
     axes = set(a.axes.split(","))
     if not axes <= {"dt", "I", "kappa"}:
@@ -318,6 +360,7 @@ def main():
     out = os.path.abspath(a.out)
     os.makedirs(out, exist_ok=True)
     start = base_samples(a.bin, out, a.smoke)
+    rows_done = lambda r: not str(r.get("status", "")).endswith("(--report)")
     with open(start) as f:
         n = len(json.load(f)["discs"]["radius"])
     pts = points(cfg, axes)
@@ -340,15 +383,19 @@ def main():
 
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
         for future in as_completed([pool.submit(work, t) for t in tasks]):
-            rows.append(future.result())
+            if rows_done(future.result()):
+                rows.append(future.result())
             add_errors(rows, cfg)
             write_csv(os.path.join(out, "trade.csv"), rows)
     rows.sort(key=lambda r: (r["sample"], r["axis"], r["integrator"], r["dt_factor"],
                              -r["inertial"], r["kappa"]))
     add_errors(rows, cfg)
     write_csv(os.path.join(out, "trade.csv"), rows)
-    write_markdown(os.path.join(out, "trade.md"), rows)
-    plot(out, rows, cfg)
+    floor = noise(rows)
+    write_markdown(os.path.join(out, "trade.md"), rows, floor)
+    with open(os.path.join(out, "noise.json"), "w") as f:
+        json.dump(floor, f, indent=1)
+    plot(out, rows, floor)
     print(f"trade: {len(rows)} points in {out}/trade.csv, trade.md, pareto-*.png",
           file=sys.stderr)
 

@@ -27,7 +27,9 @@ def check(ok, what):
 # 2 samples x (dt: 4 + 2 + 1 + twin, I: 2, kappa: 2) points
 check(len(rows) == 2 * 12, f"expected 24 rows, got {len(rows)}")
 with open(os.path.join(out, "trade.md")) as f:
-    check(len(f.read().strip().split("\n")) == len(rows) + 2, "trade.md: one line per point")
+    tables = f.read().strip().split("\n\n")
+check(len(tables[0].split("\n")) == len(rows) + 2, "trade.md: one line per point")
+check("Noise floor" in tables[1] and "| B-0.5 |" in tables[-1], "trade.md: no noise floor table")
 for r in rows:
     if r["role"] == "reference":
         for k in ("e_iso", "z_star", "peak", "gamma_peak", "steady", "eps_v"):
