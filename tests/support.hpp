@@ -87,6 +87,31 @@ Chain<R> alternating_chain(double delta, const Vec2& u, const Vec2& v = Vec2::Ze
   return {discs<R>(h, chain), h, spacing};
 }
 
+/// Steps a head-on collision of discs 0 and 1 (approaching along x at relative speed
+/// `approach`) until their first contact ends; returns the restitution coefficient.
+template <class Sim>
+double collide(Sim& sim, double approach, int max_steps = 100000) {
+  bool touched = false;
+  for (int n = 0; n < max_steps; ++n) {
+    sim.step();
+    const bool f = sim.particles().f[0].norm() > 0.0;
+    if (touched && !f) break;
+    touched = touched || f;
+  }
+  return (sim.particles().v[1].x() - sim.particles().v[0].x()) / approach;
+}
+
+/// The largest x in [lo, hi] (to within tol) with stable(x), by bisection, where stable(lo)
+/// holds and stable(hi) does not.
+template <class F>
+double bisect_limit(double lo, double hi, F&& stable, double tol = 1e-3) {
+  while (hi - lo > tol) {
+    const double mid = 0.5 * (lo + hi);
+    (stable(mid) ? lo : hi) = mid;
+  }
+  return lo;
+}
+
 /// Side of the square cell that holds the discs of `p` at void ratio e.
 template <bool R>
 double side_for_void_ratio(const Particles<R>& p, double e) {

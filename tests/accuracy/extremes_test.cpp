@@ -103,14 +103,7 @@ BOOST_AUTO_TEST_CASE(stiffness_from_soft_to_very_stiff_gives_the_same_restitutio
     const double dt = 0.02 * std::sqrt(p.mass[0] / kn);
     Sim sim(contact::LinearFrictionless(prm), cell::Fixed(test::square(10.0)), search::BruteForce{},
             std::move(p), dt);
-    bool touched = false;
-    for (int n = 0; n < 100000; ++n) {
-      sim.step();
-      const bool f = sim.particles().f[0].norm() > 0.0;
-      if (touched && !f) break;
-      touched = touched || f;
-    }
-    const double e = (sim.particles().v[1].x() - sim.particles().v[0].x()) / 0.1;
+    const double e = test::collide(sim, 0.1);
     BOOST_TEST_MESSAGE("kn " << kn << ": e = " << e);
     if (first < 0.0) first = e;
     BOOST_TEST(e == first, tt::tolerance(1e-4));

@@ -50,11 +50,7 @@ double critical(double zeta) {
   double lo = 0.1, hi = 4.0;
   BOOST_REQUIRE(stable<Step>(lo, zeta));
   BOOST_REQUIRE(!stable<Step>(hi, zeta));
-  while (hi - lo > 1e-3) {
-    const double mid = 0.5 * (lo + hi);
-    (stable<Step>(mid, zeta) ? lo : hi) = mid;
-  }
-  return lo;
+  return test::bisect_limit(lo, hi, [&](double w) { return stable<Step>(w, zeta); });
 }
 }  // namespace
 
@@ -172,10 +168,7 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(dense_packing_is_stable_up_to_the_limit_of_its_sti
     double lo = 0.05, hi = 4.0;
     BOOST_REQUIRE(packing_stable<Step>(lo, zeta));
     BOOST_REQUIRE(!packing_stable<Step>(hi, zeta));
-    while (hi - lo > 1e-3) {
-      const double mid = 0.5 * (lo + hi);
-      (packing_stable<Step>(mid, zeta) ? lo : hi) = mid;
-    }
+    lo = test::bisect_limit(lo, hi, [&](double w) { return packing_stable<Step>(w, zeta); });
     const double factor = lo / pk.omega_max / std::sqrt(pk.m_min / kn);
     BOOST_TEST_MESSAGE("order " << Step::order << ", zeta " << zeta
                                 << ": packing critical omega_max dt " << lo << ", dt factor "
@@ -201,14 +194,7 @@ double restitution(double w_dt, double zeta) {
   prm.normal.zeta = zeta;
   Sim sim(contact::LinearFrictionless(prm), cell::Fixed(test::square(10.0)), search::BruteForce{},
           std::move(p), w_dt / omega);
-  bool touched = false;
-  for (int n = 0; n < 100000; ++n) {
-    sim.step();
-    const bool f = sim.particles().f[0].norm() > 0.0;
-    if (touched && !f) break;
-    touched = touched || f;
-  }
-  return (sim.particles().v[1].x() - sim.particles().v[0].x()) / 0.1;
+  return test::collide(sim, 0.1);
 }
 }  // namespace
 
