@@ -4,6 +4,8 @@
 #include <boost/test/unit_test.hpp>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 
@@ -284,6 +286,32 @@ std::string blow_up_message(const char* protocol_text, const char* dir) {
   return what;
 }
 }  // namespace
+
+BOOST_AUTO_TEST_CASE(a_threaded_protocol_repeats_bit_for_bit) {
+  // "threads": 2 (an OpenMP build): two runs of the same protocol write the same final state.
+  auto doc = json::parse(R"({"particles": {"count": 100, "seed": 4}, "threads": 2, "stages": [
+      {"type": "lattice"}, {"type": "shake", "diameters": 2},
+      {"type": "compress", "mu": 0.3, "equilibrium": {"stress_tolerance": 1e-3, "kinetic_energy": 1e-6}},
+      {"type": "shear", "mu": 0.3, "gamma_max": 0.004, "inertial_number": 1e-2}]})");
+  if (!parallel::available) {
+    BOOST_TEST(error_of(doc).first == "$.threads");
+    return;
+  }
+  std::string states[2];
+  for (int run = 0; run < 2; ++run) {
+    const auto out =
+        std::filesystem::temp_directory_path() / ("gdem-threads-" + std::to_string(run));
+    std::filesystem::remove_all(out);
+    std::filesystem::create_directories(out);
+    const auto p = protocol::parse_protocol(doc, ".");
+    bool converged = false;
+    protocol::run_protocol(p, protocol::initial_state(p), out, converged);
+    std::ifstream f(out / "state.json");
+    states[run].assign(std::istreambuf_iterator<char>(f), {});
+  }
+  BOOST_TEST(states[0].size() > 1000u);
+  BOOST_TEST((states[0] == states[1]));
+}
 
 BOOST_AUTO_TEST_CASE(a_kinetic_energy_runaway_stops_the_run_naming_step_and_disc) {
   // The shaker injects 0.1 sigma0 d^2 per disc; a limit below it must fire and say where.

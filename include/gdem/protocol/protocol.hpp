@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "gdem/core/parallel.hpp"
 #include "gdem/core/types.hpp"
 #include "gdem/integrate/gear3.hpp"
 #include "gdem/integrate/symplectic_euler.hpp"
@@ -113,7 +114,8 @@ struct Protocol {
   double max_kinetic_energy = 10.0;  ///< E_k / (N sigma0 d^2) beyond which the run stops
   bool allow_unstable_dt = false;    ///< run past the estimated stability limit (a warning only)
   double checkpoint_every_seconds = 600.0;  ///< wall time between checkpoints (0: at every chance)
-  std::size_t snapshot_every_steps = 0;     ///< VTK snapshot interval (0: none)
+  int threads = 1;  ///< OpenMP threads per simulation (Simulation::set_threads)
+  std::size_t snapshot_every_steps = 0;  ///< VTK snapshot interval (0: none)
   std::vector<Stage> stages;
 };
 
@@ -341,6 +343,11 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
       root.integer("snapshot_every_steps", (long long)p.snapshot_every_steps, 0, 1'000'000'000));
   p.record_every_steps = std::size_t(
       root.integer("record_every_steps", (long long)p.record_every_steps, 1, 1'000'000'000));
+  p.threads = int(root.integer("threads", p.threads, 1, 1024));
+  if (p.threads > 1 && !parallel::available)
+    io::JsonObject::fail(
+        "$.threads",
+        "this gdem-run was built without OpenMP: only 1 thread, got " + std::to_string(p.threads));
 
   const auto& stages = root.array("stages");
   if (stages.empty()) io::JsonObject::fail("$.stages", "no stages");

@@ -287,6 +287,7 @@ class Runner {
   Sim<Law, Cell> build(const Law& law, Cell cell) const {
     Sim<Law, Cell> sim(law, std::move(cell), make_search(), to_particles<Law::produces_torque>(st_),
                        dt());
+    sim.set_threads(p_.threads);
     load_springs(sim, st_);
     return sim;
   }
