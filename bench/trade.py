@@ -243,6 +243,17 @@ def noise(rows):
             mean = sum(xs) / len(xs)
             sd = math.sqrt(sum((x - mean) ** 2 for x in xs) / (len(xs) - 1))
             out[sample][name] = sd / abs(mean) if kind == "rel" else sd
+            # A bias of large steps hidden in the noise: the mean of the points at f >= 0.04
+            # minus that of the points at f <= 0.02 (the study's), with its standard error.
+            small = [r[col] for r in pts if r["dt_factor"] <= 0.0201 and col in r]
+            large = [r[col] for r in pts if r["dt_factor"] >= 0.0399 and col in r]
+            if len(small) >= 2 and len(large) >= 2:
+                def mse(x):
+                    m = sum(x) / len(x)
+                    return m, sum((v - m) ** 2 for v in x) / (len(x) - 1) / len(x)
+                (ms, vs), (ml, vl) = mse(small), mse(large)
+                scale = abs(ms) if kind == "rel" else 1.0
+                out[sample]["bias_" + name] = ((ml - ms) / scale, math.sqrt(vs + vl) / scale)
     return out
 
 
@@ -265,7 +276,7 @@ def fmt(x, kind="g"):
     if x == "" or x is None or (isinstance(x, float) and math.isnan(x)):
         return "-"
     if kind == "%":
-        return f"{100 * x:.2f} %"
+        return f"{100 * x:+.2f} %" if x < 0 else f"{100 * x:.2f} %"
     return f"{x:.4g}"
 
 
@@ -294,6 +305,17 @@ def write_markdown(path, rows, floor):
     for sample, nf in floor.items():
         lines.append(f"| {sample} | {nf['points']} | " + " | ".join(
             fmt(nf.get(k), "%" if OBSERVABLES[k][1] == "rel" else "g") for k in OBSERVABLES) + " |")
+    lines += ["", "Bias of large steps: mean over dt f >= 0.04 minus mean over f <= 0.02 "
+              "(within the bound), +- its standard error", "",
+              "| sample | " + " | ".join(OBSERVABLES) + " |", "|" + " --- |" * (1 + len(OBSERVABLES))]
+    for sample, nf in floor.items():
+        def pm(k):
+            if "bias_" + k not in nf:
+                return "-"
+            b, e = nf["bias_" + k]
+            kind = "%" if OBSERVABLES[k][1] == "rel" else "g"
+            return f"{fmt(b, kind)} +- {fmt(e, kind)}"
+        lines.append(f"| {sample} | " + " | ".join(pm(k) for k in OBSERVABLES) + " |")
     tmp = path + ".tmp"
     with open(tmp, "w") as f:
         f.write("\n".join(lines) + "\n")
