@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <random>
+#include <sstream>
 
 #include "gdem/catalogue.hpp"
 #include "gdem/integrate/stability.hpp"
@@ -194,7 +195,7 @@ double restitution(double w_dt, double zeta) {
   prm.normal.zeta = zeta;
   Sim sim(contact::LinearFrictionless(prm), cell::Fixed(test::square(10.0)), search::BruteForce{},
           std::move(p), w_dt / omega);
-  return test::collide(sim, 0.1);
+  return test::collide(sim, 0.1, 10000000);
 }
 }  // namespace
 
@@ -217,5 +218,24 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(a_damped_collision_creates_no_energy_below_the_ref
                                 << restitution<Step>(bound, zeta) << " (converged "
                                 << restitution<Step>(0.01, zeta) << ")");
     BOOST_TEST(w > 1.5 * bound);
+  }
+}
+
+BOOST_AUTO_TEST_CASE_TEMPLATE(collision_restitution_against_the_time_step, Step, Steppers) {
+  // The accuracy side of the trade for one collision (docs/accuracy.md): the restitution
+  // error against a converged run (dt factor 0.002) at the study's factor 0.02 and at larger
+  // ones; omega dt = f sqrt(2) for two equal discs. The error is not monotonic (a contact
+  // ends at a step boundary); asserted: within 4 % at f = 0.02, 8 % at f = 0.05.
+  for (double zeta : {0.3, 0.7, 0.95}) {
+    const double ref = restitution<Step>(0.002 * std::sqrt(2.0), zeta);
+    std::ostringstream row;
+    for (double f : {0.02, 0.05, 0.1, 0.2}) {
+      const double err = restitution<Step>(f * std::sqrt(2.0), zeta) / ref - 1.0;
+      row << " f " << f << ": " << 100.0 * err << " %;";
+      if (f == 0.02) BOOST_TEST(std::abs(err) < 0.04);
+      if (f == 0.05) BOOST_TEST(std::abs(err) < 0.08);
+    }
+    BOOST_TEST_MESSAGE("order " << Step::order << ", zeta " << zeta << ", e = " << ref << ":"
+                                << row.str());
   }
 }
