@@ -1,9 +1,11 @@
 // gdem-bench: whole-run timing of one configuration on a saved state; prints one JSON line.
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <random>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -22,7 +24,7 @@ using namespace gdem;
 namespace {
 
 struct Options {
-  std::string state, dump;
+  std::string state, dump, order = "file";
   int tile = 1;
   std::string law = "frictional", integrator = "velocity_verlet", search = "verlet", cell = "fixed";
   long steps = 2000;
@@ -33,14 +35,17 @@ struct Options {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(
       stderr,
-      "%s\nusage: gdem-bench --state FILE [--tile K] [--law frictional|frictionless]\n"
+      "%s\nusage: gdem-bench --state FILE [--tile K] [--order file|shuffled|sorted]\n"
+      "  [--law frictional|frictionless]\n"
       "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
       "  [--cell fixed|shear] [--steps S] [--threads 1] [--mu MU] [--kappa K] [--zeta Z]\n"
       "  [--dt-factor F] [--skin D] [--inertial-number I] [--dump FILE]\n"
       "Runs S steps from the state (a gdem state or a LAMMPS data file; tiled K x K: N K^2\n"
       "discs, the same packing) and prints {particle_steps_per_second, steps, wall_seconds,\n"
       "contacts, peak_rss_mb, ...}. --dump FILE first writes, from a separate run, the forces\n"
-      "and torques after step 1 and the positions after step 100 (JSON, for comparisons).\n",
+      "and torques after step 1 and the positions after step 100 (JSON, for comparisons).\n"
+      "--order: the discs in the file's (tiled) order, shuffled at random (a long-mixed\n"
+      "sample), or sorted along rows of cells of one diameter (what spatial sorting gives).\n",
       why.c_str());
   std::exit(2);
 }
@@ -64,6 +69,8 @@ Options parse(int argc, char** argv) {
       o.dump = v;
     else if (a == "--tile")
       o.tile = int(num());
+    else if (a == "--order")
+      o.order = v;
     else if (a == "--law")
       o.law = v;
     else if (a == "--integrator")
@@ -97,6 +104,8 @@ Options parse(int argc, char** argv) {
   if (o.law != "frictional" && o.law != "frictionless") usage("bad --law " + o.law);
   if (o.cell != "fixed" && o.cell != "shear") usage("bad --cell " + o.cell);
   if (o.search != "verlet" && o.search != "cell") usage("bad --search " + o.search);
+  if (o.order != "file" && o.order != "shuffled" && o.order != "sorted")
+    usage("bad --order " + o.order);
   return o;
 }
 
@@ -114,6 +123,41 @@ protocol::State tiled(const protocol::State& s, int k) {
         t.v.push_back(s.v[i]);
         t.omega.push_back(s.omega[i]);
       }
+  return t;
+}
+
+// The discs renumbered: shuffled at random, or sorted along rows of cells about one mean
+// diameter wide, alternate rows reversed (neighbours in space are near in memory). Springs
+// are dropped (a benchmark state has none to keep).
+protocol::State reordered(protocol::State s, const std::string& order) {
+  const std::size_t n = s.size();
+  std::vector<std::size_t> perm(n);
+  for (std::size_t i = 0; i < n; ++i) perm[i] = i;
+  if (order == "shuffled") {
+    std::mt19937_64 rng(7);
+    std::shuffle(perm.begin(), perm.end(), rng);
+  } else if (order == "sorted") {
+    const double d = measure::mean_diameter(s.radius);
+    const auto rows = std::max<long>(1, long(s.h(1, 1) / d)),
+               cols = std::max<long>(1, long(s.h(0, 0) / d));
+    auto key = [&](std::size_t i) {
+      const long r = std::min(rows - 1, long(wrap_unit(s.s[i].y()) * double(rows)));
+      const long c = std::min(cols - 1, long(wrap_unit(s.s[i].x()) * double(cols)));
+      return r * cols + (r % 2 ? cols - 1 - c : c);
+    };
+    std::stable_sort(perm.begin(), perm.end(),
+                     [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+  } else {
+    return s;
+  }
+  protocol::State t = s;
+  for (std::size_t k = 0; k < n; ++k) {
+    t.radius[k] = s.radius[perm[k]];
+    t.s[k] = s.s[perm[k]];
+    t.v[k] = s.v[perm[k]];
+    t.omega[k] = s.omega[perm[k]];
+  }
+  t.springs.clear();
   return t;
 }
 
@@ -184,6 +228,7 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
           {"search", o.search},
           {"cell", o.cell},
           {"threads", o.threads},
+          {"order", o.order},
           {"dt", dt}};
 }
 
@@ -216,7 +261,7 @@ nlohmann::json with_stepper(const Options& o, const protocol::State& st) {
 int main(int argc, char** argv) {
   const Options o = parse(argc, argv);
   try {
-    const auto st = tiled(protocol::read_state(o.state), o.tile);
+    const auto st = reordered(tiled(protocol::read_state(o.state), o.tile), o.order);
     const auto out = o.law == "frictional" ? with_stepper<contact::LinearFrictional>(o, st)
                                            : with_stepper<contact::LinearFrictionless>(o, st);
     std::printf("%s\n", out.dump().c_str());

@@ -1,0 +1,65 @@
+#!/usr/bin/env python3
+"""Cost per particle-step against N: the same dense packing tiled K x K (N = N0 K^2, from
+about 10^3 to 10^6 discs with a 1024-disc state), with the discs in three orders: as tiled
+(each tile's discs contiguous), shuffled (a long-mixed sample: neighbours anywhere in
+memory) and sorted along rows of cells (what spatial sorting gives). Medians of R runs per
+point, run alternately; prints a Markdown table and writes --csv FILE.
+Usage: scaling.py --state FILE [--bench build/bench/gdem-bench] [--tiles 1,2,4,8,16,32]
+                  [--runs 3] [--particle-steps 3e7] [--csv FILE] [--law frictional]"""
+import argparse
+import csv
+import json
+import os
+import statistics
+import subprocess
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--state", required=True)
+    ap.add_argument("--bench", default=os.path.join(ROOT, "build", "bench", "gdem-bench"))
+    ap.add_argument("--tiles", default="1,2,4,8,16,32")
+    ap.add_argument("--orders", default="file,shuffled,sorted")
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--particle-steps", type=float, default=3e7)
+    ap.add_argument("--law", default="frictional")
+    ap.add_argument("--csv")
+    a = ap.parse_args()
+    with open(a.state) as f:
+        n0 = len(json.load(f)["discs"]["radius"])
+    rows = []
+    for k in [int(t) for t in a.tiles.split(",")]:
+        n = n0 * k * k
+        steps = max(20, int(a.particle_steps / n))
+        runs = {o: [] for o in a.orders.split(",")}
+        for _ in range(a.runs):
+            for order in runs:
+                out = subprocess.run([a.bench, "--state", a.state, "--tile", str(k), "--order",
+                                      order, "--steps", str(steps), "--law", a.law],
+                                     check=True, capture_output=True, text=True).stdout
+                runs[order].append(json.loads(out.strip().splitlines()[-1]))
+        for order, rs in runs.items():
+            rate = statistics.median(r["particle_steps_per_second"] for r in rs)
+            rows.append(dict(n=n, order=order, steps=steps, particle_steps_per_second=rate,
+                             ns_per_particle_step=1e9 / rate,
+                             contacts_per_disc=rs[0]["contacts"] / n,
+                             peak_rss_mb=max(r["peak_rss_mb"] for r in rs)))
+    base = {r["order"]: r["ns_per_particle_step"] for r in rows if r["n"] == n0}
+    print("| N | order | ns per particle-step | relative to N = %d | peak RSS (MB) |" % n0)
+    print("| --- | --- | --- | --- | --- |")
+    for r in rows:
+        r["relative"] = r["ns_per_particle_step"] / base[r["order"]]
+        print(f"| {r['n']} | {r['order']} | {r['ns_per_particle_step']:.1f} | "
+              f"{r['relative']:.2f} | {r['peak_rss_mb']:.0f} |")
+    if a.csv:
+        with open(a.csv, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+
+
+if __name__ == "__main__":
+    main()
