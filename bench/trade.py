@@ -337,19 +337,23 @@ def plot(out, rows, floor):
                            r["err_" + name] > 0 and f"{stage}_particle_steps" in r]
                     if not pts:
                         continue
-                    ax.loglog([r[f"{stage}_particle_steps"] for r in pts],
-                              [r["err_" + name] for r in pts], markers[integ], ls="none",
-                              label=f"{sample} {axis} {integ}")
+                    line, = ax.loglog([r[f"{stage}_particle_steps"] for r in pts],
+                                      [r["err_" + name] for r in pts], markers[integ], ls="none",
+                                      label=f"{sample} {axis} {integ}")
                     for r in pts:
+                        xy = (r[f"{stage}_particle_steps"], r["err_" + name])
+                        if r.get("past_bound"):  # a ring: past the refusal bound
+                            ax.loglog(*xy, "o", ms=11, mfc="none", color=line.get_color())
                         key = {"dt": "dt_factor", "I": "inertial", "kappa": "kappa"}[axis]
-                        ax.annotate(f"{r[key]:g}", (r[f"{stage}_particle_steps"], r["err_" + name]),
-                                    fontsize=6, xytext=(2, 2), textcoords="offset points")
+                        ax.annotate(f"{r[key]:g}", xy, fontsize=6, xytext=(2, 2),
+                                    textcoords="offset points")
         for k, (sample, nf) in enumerate(floor.items()):
             if name in nf:
                 ax.axhline(nf[name], color=f"C{k}", ls=":", lw=1, label=f"{sample} noise floor")
         ax.set_xlabel(f"cost: particle-steps of {'S5' if stage == 'prep' else 'the shear'}")
         ax.set_ylabel(f"{'relative ' if kind == 'rel' else ''}error in {name}")
-        ax.set_title(f"speed-accuracy trade: {name}")
+        ax.set_title(f"speed-accuracy trade: {name} (ringed: past the stability bound)",
+                     fontsize=9)
         ax.legend(fontsize=6)
         fig.tight_layout()
         fig.savefig(os.path.join(out, f"pareto-{name}.png"), dpi=120)
