@@ -12,6 +12,8 @@ Axes, each around the study point (gear3, dt factor 0.02, kappa 1e4, I 5e-4):
          reference I = 1e-4
   kappa  kappa in 1e3, 1e4, 1e5, gear3 at 0.02, preparation and shear at I = 1e-2;
          reference kappa = 1e5 (the rigid limit the study's kappa approximates)
+  combined  velocity_verlet at dt factor 0.21 with I = 1e-3 and 5e-4, against the I axis's
+         reference (the cheap time step where the shear is slow)
 The reference of the dt axis is run twice, the second time with dt 1.001 times larger:
 the difference of the two (chaos makes them two samples of the same statistics) is the
 noise floor below which an error means nothing.
@@ -61,12 +63,14 @@ def settings(smoke):
         return dict(dt={"gear3": [0.01, 0.02, 0.06, 0.11], "velocity_verlet": [0.02, 0.2],
                         "symplectic_euler": [0.02]},
                     dt_reference=0.01, inertial=[1e-2, 3e-3], kappa=[1e3, 1e4],
-                    i_dt=1e-2, gamma_max=0.06, s5_steps=1e6)
+                    i_dt=1e-2, gamma_max=0.06, s5_steps=1e6, combined_dt=0.2,
+                    combined_inertial=[3e-3])
     return dict(dt={"gear3": [0.005, 0.01, 0.02, 0.04, 0.07, 0.11],
                     "velocity_verlet": [0.01, 0.02, 0.04, 0.08, 0.16, 0.21, 0.32],
                     "symplectic_euler": [0.01, 0.02, 0.04, 0.08, 0.16, 0.21, 0.32]},
                 dt_reference=0.005, inertial=[1e-2, 3e-3, 1e-3, 5e-4, 1e-4],
-                kappa=[1e3, 1e4, 1e5], i_dt=1e-2, gamma_max=0.3, s5_steps=4e6)
+                kappa=[1e3, 1e4, 1e5], i_dt=1e-2, gamma_max=0.3, s5_steps=4e6, combined_dt=0.21,
+                combined_inertial=[1e-3, 5e-4])
 
 
 REPORT_ONLY = False  # --report: read the points that are complete, run nothing
@@ -136,6 +140,9 @@ def points(cfg, axes):
     if "I" in axes:
         for inertial in cfg["inertial"]:
             add("I", "gear3", 0.02, inertial, 1e4)
+        # The cheap time step and the I axis together (is the time step still free at low I?)
+        for inertial in cfg["combined_inertial"]:
+            add("combined", "velocity_verlet", cfg["combined_dt"], inertial, 1e4)
     if "kappa" in axes:
         for kappa in cfg["kappa"]:
             add("kappa", "gear3", 0.02, cfg["i_dt"], kappa)
@@ -201,10 +208,11 @@ def measure(binary, out, sample, mu, start, pt, cfg, n, prep_only=False):
 
 def reference_of(row, rows, cfg):
     """The converged reference of the point's axis, among rows of the same sample."""
-    same = [r for r in rows if r["sample"] == row["sample"] and r["axis"] == row["axis"]]
-    if row["axis"] == "dt":
+    axis = "I" if row["axis"] == "combined" else row["axis"]  # measured against the I axis's
+    same = [r for r in rows if r["sample"] == row["sample"] and r["axis"] == axis]
+    if axis == "dt":
         want = lambda r: r["integrator"] == "gear3" and r["dt_factor"] == cfg["dt_reference"]
-    elif row["axis"] == "I":
+    elif axis == "I":
         want = lambda r: r["inertial"] == min(cfg["inertial"])
     else:
         want = lambda r: r["kappa"] == max(cfg["kappa"])
@@ -330,7 +338,7 @@ def plot(out, rows, floor):
     for name, (_, kind, stage) in OBSERVABLES.items():
         fig, ax = plt.subplots(figsize=(6, 4.5))
         for sample in sorted({r["sample"] for r in rows}):
-            for axis in ("dt", "I", "kappa"):
+            for axis in ("dt", "I", "kappa", "combined"):
                 for integ in INTEGRATORS:
                     pts = [r for r in rows if r["sample"] == sample and r["axis"] == axis and
                            r["integrator"] == integ and r["err_" + name] not in ("", None) and
@@ -344,7 +352,8 @@ def plot(out, rows, floor):
                         xy = (r[f"{stage}_particle_steps"], r["err_" + name])
                         if r.get("past_bound"):  # a ring: past the refusal bound
                             ax.loglog(*xy, "o", ms=11, mfc="none", color=line.get_color())
-                        key = {"dt": "dt_factor", "I": "inertial", "kappa": "kappa"}[axis]
+                        key = {"dt": "dt_factor", "I": "inertial", "kappa": "kappa",
+                               "combined": "inertial"}[axis]
                         ax.annotate(f"{r[key]:g}", xy, fontsize=6, xytext=(2, 2),
                                     textcoords="offset points")
         for k, (sample, nf) in enumerate(floor.items()):

@@ -24,8 +24,8 @@ def check(ok, what):
         failures.append(what)
 
 
-# 2 samples x (dt: 4 + 2 + 1 + twin, I: 2, kappa: 2) points
-check(len(rows) == 2 * 12, f"expected 24 rows, got {len(rows)}")
+# 2 samples x (dt: 4 + 2 + 1 + twin, I: 2, kappa: 2, combined: 1) points
+check(len(rows) == 2 * 13, f"expected 26 rows, got {len(rows)}")
 with open(os.path.join(out, "trade.md")) as f:
     tables = f.read().strip().split("\n\n")
 check(len(tables[0].split("\n")) == len(rows) + 2, "trade.md: one line per point")
