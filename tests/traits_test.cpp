@@ -24,6 +24,11 @@ static_assert(std::is_same_v<catalogue::FrictionalControlled,
                              Simulation<contact::LinearFrictional, integrate::Gear3,
                                         cell::Controlled, search::VerletList>>);
 
+// A simulation is a value: copyable and assignable (snapshots, ensembles of runs).
+static_assert(std::is_copy_constructible_v<catalogue::FrictionalControlled> &&
+              std::is_copy_assignable_v<catalogue::FrictionalControlled>);
+static_assert(std::is_copy_assignable_v<catalogue::FrictionlessFixed>);
+
 // A frictionless scene: no tangential history, no angular state, no angular derivatives.
 using Frictionless = catalogue::FrictionlessFixed;
 static_assert(!Frictionless::rotating, "a frictionless scene must not rotate");

@@ -332,7 +332,7 @@ class Simulation {
     const Mat2 l = cell_.velocity_gradient();
     const bool advance = step != 0.0;
     if (threads_ == 1) {
-      Accumulator acc{p_.f, torque_view(p_)};
+      Accumulator acc{p_.f.data(), disc_torques(), p_.size()};
       acc.clear();
       contacts(0, n_pairs, step, h, l, advance, acc);
       if (acc.coincident) throw_coincident(acc.ci, acc.cj);
@@ -385,7 +385,7 @@ class Simulation {
     for (auto& b : buffers_) {
       b.f.resize(p_.size());
       if constexpr (rotating) b.torque.resize(p_.size());
-      accumulators_.push_back(Accumulator{b.f, b.torque});
+      accumulators_.push_back(Accumulator{b.f.data(), torque_ptr(b.torque), p_.size()});
     }
   }
 
@@ -426,22 +426,32 @@ class Simulation {
 
   // Where one thread's contacts go: forces, torques (rotating scenes), virial, deepest
   // contact, and a coincident pair if one was met (thrown after the loop, outside threads).
-  using TorqueView = std::conditional_t<rotating, std::vector<double>&, detail::NoStorage>;
+  // It points into storage it does not own (the discs' arrays or a thread's buffers), so a
+  // Simulation stays copyable; the pointers are set afresh before every use.
+  using TorquePtr = std::conditional_t<rotating, double*, detail::NoStorage>;
   struct Accumulator {
-    std::vector<Vec2>& f;
-    [[no_unique_address]] TorqueView torque;
+    Vec2* f;
+    [[no_unique_address]] TorquePtr torque;
+    std::size_t n;
     Mat2 virial = Mat2::Zero();
     DeepestContact deepest{};
     bool coincident = false;
     std::size_t ci = 0, cj = 0;
     void clear() {
-      for (auto& x : f) x.setZero();
-      if constexpr (rotating) std::fill(torque.begin(), torque.end(), 0.0);
+      std::fill(f, f + n, Vec2::Zero());
+      if constexpr (rotating) std::fill(torque, torque + n, 0.0);
     }
   };
-  static TorqueView torque_view(ParticleState& p) {
+  template <class Torques>
+  static TorquePtr torque_ptr([[maybe_unused]] Torques& t) {
     if constexpr (rotating)
-      return p.angular.torque;
+      return t.data();
+    else
+      return {};
+  }
+  TorquePtr disc_torques() {
+    if constexpr (rotating)
+      return p_.angular.torque.data();
     else
       return {};
   }
