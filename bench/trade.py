@@ -331,39 +331,47 @@ def write_markdown(path, rows, floor):
 
 
 def plot(out, rows, floor):
+    """One Pareto plot per observable: error against cost. Colour: the axis and integrator;
+    marker: the sample (filled if frictional, open if frictionless); rings: past the
+    stability bound; dotted: each sample's noise floor."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    markers = {"gear3": "o", "velocity_verlet": "s", "symplectic_euler": "^"}
+    series = [(axis, integ) for axis in ("dt", "I", "kappa", "combined") for integ in INTEGRATORS]
+    colours = {s: f"C{k % 10}" for k, s in enumerate(
+        [s for s in series if any(r["axis"] == s[0] and r["integrator"] == s[1] for r in rows)])}
+    samples = sorted({r["sample"] for r in rows})
+    markers = {s: m for s, m in zip(samples, "osD^v")}
+    key = {"dt": "dt_factor", "I": "inertial", "kappa": "kappa", "combined": "inertial"}
     for name, (_, kind, stage) in OBSERVABLES.items():
-        fig, ax = plt.subplots(figsize=(6, 4.5))
-        for sample in sorted({r["sample"] for r in rows}):
-            for axis in ("dt", "I", "kappa", "combined"):
-                for integ in INTEGRATORS:
-                    pts = [r for r in rows if r["sample"] == sample and r["axis"] == axis and
-                           r["integrator"] == integ and r["err_" + name] not in ("", None) and
-                           r["err_" + name] > 0 and f"{stage}_particle_steps" in r]
-                    if not pts:
-                        continue
-                    line, = ax.loglog([r[f"{stage}_particle_steps"] for r in pts],
-                                      [r["err_" + name] for r in pts], markers[integ], ls="none",
-                                      label=f"{sample} {axis} {integ}")
-                    for r in pts:
-                        xy = (r[f"{stage}_particle_steps"], r["err_" + name])
-                        if r.get("past_bound"):  # a ring: past the refusal bound
-                            ax.loglog(*xy, "o", ms=11, mfc="none", color=line.get_color())
-                        key = {"dt": "dt_factor", "I": "inertial", "kappa": "kappa",
-                               "combined": "inertial"}[axis]
-                        ax.annotate(f"{r[key]:g}", xy, fontsize=6, xytext=(2, 2),
-                                    textcoords="offset points")
-        for k, (sample, nf) in enumerate(floor.items()):
+        fig, ax = plt.subplots(figsize=(6.5, 4.8))
+        for sample in samples:
+            frictional = float(sample[2:]) > 0.0  # B-<mu>
+            for (axis, integ), colour in colours.items():
+                pts = [r for r in rows if r["sample"] == sample and r["axis"] == axis and
+                       r["integrator"] == integ and r["err_" + name] not in ("", None) and
+                       r["err_" + name] > 0 and f"{stage}_particle_steps" in r]
+                if not pts:
+                    continue
+                ax.loglog([r[f"{stage}_particle_steps"] for r in pts],
+                          [r["err_" + name] for r in pts], markers[sample], ls="none",
+                          color=colour, mfc=colour if frictional else "none",
+                          label=f"{sample} {axis} {integ}")
+                for r in pts:
+                    xy = (r[f"{stage}_particle_steps"], r["err_" + name])
+                    if r.get("past_bound"):  # a ring: past the refusal bound
+                        ax.loglog(*xy, "o", ms=12, mfc="none", color="k", lw=0.5)
+                    ax.annotate(f"{r[key[axis]]:g}", xy, fontsize=5.5, xytext=(2, 2),
+                                textcoords="offset points", color=colour)
+        for sample, nf in floor.items():
             if name in nf:
-                ax.axhline(nf[name], color=f"C{k}", ls=":", lw=1, label=f"{sample} noise floor")
+                ax.axhline(nf[name], color="grey", ls=":" if sample == samples[0] else "--",
+                           lw=1, label=f"{sample} noise floor")
         ax.set_xlabel(f"cost: particle-steps of {'S5' if stage == 'prep' else 'the shear'}")
         ax.set_ylabel(f"{'relative ' if kind == 'rel' else ''}error in {name}")
-        ax.set_title(f"speed-accuracy trade: {name} (ringed: past the stability bound)",
-                     fontsize=9)
-        ax.legend(fontsize=6)
+        ax.set_title(f"speed-accuracy trade: {name} (labels: the axis's value; ringed: past "
+                     "the stability bound)", fontsize=8)
+        ax.legend(fontsize=5.5, ncol=2)
         fig.tight_layout()
         fig.savefig(os.path.join(out, f"pareto-{name}.png"), dpi=120)
         plt.close(fig)
