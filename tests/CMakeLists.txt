@@ -26,6 +26,9 @@ gdem_test(stability_test accuracy/stability_test.cpp)
 gdem_test(extremes_test accuracy/extremes_test.cpp)
 gdem_test(compression_test accuracy/compression_test.cpp)
 set_tests_properties(compression_test PROPERTIES LABELS slow)  # 90 s; 10x that sanitized
+# Tests with OpenMP teams share the cores with other tests (ctest -j): waiting threads sleep
+# rather than spin, or an oversubscribed team crawls.
+set_tests_properties(checkpoint_test protocol_test PROPERTIES ENVIRONMENT OMP_WAIT_POLICY=passive)
 
 # Every public header compiles on its own: one translation unit per header.
 file(GLOB_RECURSE gdem_headers RELATIVE ${PROJECT_SOURCE_DIR}/include

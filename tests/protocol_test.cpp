@@ -289,10 +289,12 @@ std::string blow_up_message(const char* protocol_text, const char* dir) {
 
 BOOST_AUTO_TEST_CASE(a_threaded_protocol_repeats_bit_for_bit) {
   // "threads": 2 (an OpenMP build): two runs of the same protocol write the same final state.
+  // Short stages (the compression stops at its step budget): every stage type's loop runs
+  // threaded, and the test stays quick under sanitizers.
   auto doc = json::parse(R"({"particles": {"count": 100, "seed": 4}, "threads": 2, "stages": [
-      {"type": "lattice"}, {"type": "shake", "diameters": 2},
-      {"type": "compress", "mu": 0.3, "equilibrium": {"stress_tolerance": 1e-3, "kinetic_energy": 1e-6}},
-      {"type": "shear", "mu": 0.3, "gamma_max": 0.004, "inertial_number": 1e-2}]})");
+      {"type": "lattice"}, {"type": "shake", "diameters": 0.2},
+      {"type": "compress", "mu": 0.3, "equilibrium": {"max_steps": 20000}},
+      {"type": "shear", "mu": 0.3, "gamma_max": 0.001, "inertial_number": 1e-2}]})");
   if (!parallel::available) {
     BOOST_TEST(error_of(doc).first == "$.threads");
     return;
