@@ -220,9 +220,10 @@ class Simulation {
   }
   double time() const { return time_; }
 
-  /// Threads for the contact loop (OpenMP builds, `-fopenmp`; 1 otherwise). The trajectory
-  /// depends on the count, never on timing: each thread sums a fixed block of the pair list
-  /// and the blocks are added in order.
+  /// Threads per step (OpenMP builds, `-fopenmp`; 1 otherwise): the steppers' per-disc loops
+  /// and the contact loop split in fixed blocks (step_in_team). The trajectory depends on the
+  /// count, never on timing: each thread sums a fixed block of the pair list and the blocks
+  /// are added in order.
   void set_threads(int n) {
     if (n < 1) throw std::invalid_argument("simulation: threads must be at least 1");
     if (n > 1 && !parallel::available)
