@@ -2,6 +2,7 @@
 """gdem and LAMMPS side by side on the same dense packing (velocity Verlet, one core).
 
     bench/lammps_compare.py [--state FILE] [--steps S] [--runs R] [--mu MU] [--skin D]
+                             [--portable-only] [--json FILE]
 
 1. Installs LAMMPS (Debian package `lammps`) if `lmp` is missing (as root; otherwise prints
    the apt-get line).
@@ -22,8 +23,13 @@
    force: at rest the net force is a near-cancelling sum, and rounding acts on its terms),
    the same number of contacts, and
    reports how far positions differ after 100 steps.
-5. Times both, alternating, R times each, frictional and frictionless, and prints medians
-   and the speed ratio (gdem / LAMMPS); --json FILE keeps every number.
+5. Times them, alternating, R times each, frictional and frictionless: LAMMPS, gdem's
+   portable build (build/) and gdem built for this CPU (build-native/, -march=native; not
+   with --portable-only), and prints medians and the speed ratios (gdem / LAMMPS, each run
+   against the LAMMPS run just before it); --json FILE keeps every number.
+6. Within gdem (the native build), against frictional velocity Verlet in a fixed cell, in the
+   same alternating way: Gear 3, simple shear at constant sigma_n and I = 5e-4,
+   frictionless, two threads.
 """
 import argparse
 import json
@@ -51,14 +57,18 @@ def need_lammps():
                    env=dict(os.environ, DEBIAN_FRONTEND="noninteractive"))
 
 
-def build():
-    subprocess.run(["cmake", "-S", ROOT, "-B", os.path.join(ROOT, "build"),
-                    "-DCMAKE_BUILD_TYPE=Release", "-DGDEM_BUILD_BENCH=ON"], check=True,
-                   stdout=subprocess.DEVNULL)
-    subprocess.run(["cmake", "--build", os.path.join(ROOT, "build"), "-j", str(os.cpu_count()),
-                    "--target", "gdem-run", "gdem-bench"], check=True, stdout=subprocess.DEVNULL)
-    return (os.path.join(ROOT, "build", "examples", "gdem-run"),
-            os.path.join(ROOT, "build", "bench", "gdem-bench"))
+def build(native):
+    """gdem-run and gdem-bench of the portable build (build/) and, with native, of a build
+    for this CPU (build-native/, -march=native: the AVX-512 kernel where the CPU has it)."""
+    out = {}
+    for name, flags in [("portable", []), ("native", ["-DGDEM_NATIVE=ON"])][:2 if native else 1]:
+        d = os.path.join(ROOT, "build" if name == "portable" else "build-native")
+        subprocess.run(["cmake", "-S", ROOT, "-B", d, "-DCMAKE_BUILD_TYPE=Release",
+                        "-DGDEM_BUILD_BENCH=ON"] + flags, check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(["cmake", "--build", d, "-j", str(os.cpu_count()), "--target", "gdem-run",
+                        "gdem-bench"], check=True, stdout=subprocess.DEVNULL)
+        out[name] = (os.path.join(d, "examples", "gdem-run"), os.path.join(d, "bench", "gdem-bench"))
+    return out
 
 
 def default_state(gdem_run):
@@ -166,9 +176,12 @@ def main():
     ap.add_argument("--zeta", type=float, default=0.7)
     ap.add_argument("--skin", type=float, default=0.05)
     ap.add_argument("--json", help="write every measured number here")
+    ap.add_argument("--portable-only", action="store_true",
+                    help="time only the portable build (no -march=native build)")
     a = ap.parse_args()
     need_lammps()
-    gdem_run, bench = build()
+    builds = build(not a.portable_only)
+    gdem_run = builds["portable"][0]
     state = a.state or default_state(gdem_run)
     work = tempfile.mkdtemp(prefix="gdem-lammps-")
     data = to_lammps_data(gdem_run, state, work)
@@ -185,54 +198,81 @@ def main():
     # Agreement, undamped (the two force laws are then the same).
     dump = os.path.join(work, "check")
     log = run_lammps(work, lammps_input(data, kn, a.mu, 0.0, dt, a.skin, 0, True, dump), "check")
-    g = gdem_bench(bench, data, common + ["--zeta", "0", "--steps", "1", "--dump", dump + ".gdem"])
-    mine = json.load(open(dump + ".gdem"))
     lf, lx = read_dump(dump + "-forces"), read_dump(dump + "-positions")
-    # A disc's net force nearly cancels in a packing at rest: its error is measured against
-    # the forces it carries (sum of |contact force|, at least the mean contact force), the
-    # scale that rounding acts on.
-    mean_contact = sum(mine["step1"]["force_scale"]) / (2 * mine["step1"]["contacts"])
-    scale = [max(s, mean_contact) for s in mine["step1"]["force_scale"]]
-    rmax = max(radius.values())
-    df = dtq = 0.0
-    for i, s in enumerate(scale):
-        err = math.hypot(mine["step1"]["fx"][i] - lf["fx"][i], mine["step1"]["fy"][i] - lf["fy"][i])
-        terr = abs(mine["step1"]["torque"][i] - lf["tqz"][i])
-        df = max(df, err / s if s > 0 else err)
-        dtq = max(dtq, terr / (s * rmax) if s > 0 else terr)
     lmp_contacts = int(round(float(re.findall(r"^\s*1\s+(\S+)\s+\S+\s*$", log, re.M)[0]) / 2))
-    dx = 0.0
-    for x0, y0, x1, y1 in zip(mine["step100"]["x"], mine["step100"]["y"], lx["x"], lx["y"]):
-        dx = max(dx, math.hypot(x0 - x1, y0 - y1))
+    rmax = max(radius.values())
     d_mean = 2 * statistics.mean(radius.values())
-    checks = {"force_error_relative": df, "torque_error_relative": dtq,
-              "contacts_gdem": mine["step1"]["contacts"],
-              "contacts_lammps": lmp_contacts, "position_error_step100_over_d": dx / d_mean}
-    report["checks"] = checks
-    ok = (checks["force_error_relative"] < 1e-9 and checks["torque_error_relative"] < 1e-9 and
-          checks["contacts_gdem"] == checks["contacts_lammps"])
-    print(f"agreement after step 1: forces {df:.2e}, torques {dtq:.2e} (relative to each disc's"
-          f" contact forces), contacts gdem {mine['step1']['contacts']}"
-          f" LAMMPS {lmp_contacts}; positions after 100 steps differ by "
-          f"{dx / d_mean:.2e} d  -> {'OK' if ok else 'MISMATCH'}")
+    ok = True
+    for name, (_, binary) in builds.items():  # each build's kernel against LAMMPS
+        gdem_bench(binary, data, common + ["--zeta", "0", "--steps", "1", "--dump",
+                                           dump + ".gdem"])
+        mine = json.load(open(dump + ".gdem"))
+        # A disc's net force nearly cancels in a packing at rest: its error is measured
+        # against the forces it carries (sum of |contact force|, at least the mean contact
+        # force), the scale that rounding acts on.
+        mean_contact = sum(mine["step1"]["force_scale"]) / (2 * mine["step1"]["contacts"])
+        scale = [max(s, mean_contact) for s in mine["step1"]["force_scale"]]
+        df = dtq = 0.0
+        for i, s in enumerate(scale):
+            err = math.hypot(mine["step1"]["fx"][i] - lf["fx"][i],
+                             mine["step1"]["fy"][i] - lf["fy"][i])
+            terr = abs(mine["step1"]["torque"][i] - lf["tqz"][i])
+            df = max(df, err / s if s > 0 else err)
+            dtq = max(dtq, terr / (s * rmax) if s > 0 else terr)
+        dx = 0.0
+        for x0, y0, x1, y1 in zip(mine["step100"]["x"], mine["step100"]["y"], lx["x"], lx["y"]):
+            dx = max(dx, math.hypot(x0 - x1, y0 - y1))
+        checks = {"force_error_relative": df, "torque_error_relative": dtq,
+                  "contacts_gdem": mine["step1"]["contacts"],
+                  "contacts_lammps": lmp_contacts, "position_error_step100_over_d": dx / d_mean}
+        report["checks"][name] = checks
+        good = df < 1e-9 and dtq < 1e-9 and checks["contacts_gdem"] == lmp_contacts
+        ok = ok and good
+        print(f"agreement ({name}) after step 1: forces {df:.2e}, torques {dtq:.2e} (relative"
+              f" to each disc's contact forces), contacts gdem {mine['step1']['contacts']}"
+              f" LAMMPS {lmp_contacts}; positions after 100 steps differ by "
+              f"{dx / d_mean:.2e} d  -> {'OK' if good else 'MISMATCH'}")
 
-    # Speed, alternating the two codes, frictional and frictionless.
+    # Speed, alternating the codes (LAMMPS, gdem portable, gdem native), frictional and
+    # frictionless; each ratio is taken against the LAMMPS run just before it.
     report["speed"] = {}
     for frictional in (True, False):
         label = "frictional" if frictional else "frictionless"
-        gs, ls = [], []
+        ls, gs = [], {name: [] for name in builds}
         for _ in range(a.runs):
             ls.append(lammps_speed(run_lammps(
                 work, lammps_input(data, kn, a.mu, gamma_n, dt, a.skin, a.steps, frictional),
                 "speed")))
-            gs.append(gdem_bench(bench, data, common + [
-                "--zeta", repr(a.zeta), "--steps", str(a.steps), "--law", label])[
-                "particle_steps_per_second"])
-        ratios = [x / y for x, y in zip(gs, ls)]
-        report["speed"][label] = {"gdem": gs, "lammps": ls, "ratio": ratios}
-        print(f"{label:12s} gdem {statistics.median(gs):.3g}  LAMMPS {statistics.median(ls):.3g}"
-              f" particle-steps/s  ratio {statistics.median(ratios):.2f} (median of {a.runs};"
-              f" range {min(ratios):.2f}-{max(ratios):.2f})")
+            for name, (_, binary) in builds.items():
+                gs[name].append(gdem_bench(binary, data, common + [
+                    "--zeta", repr(a.zeta), "--steps", str(a.steps), "--law", label])[
+                    "particle_steps_per_second"])
+        report["speed"][label] = {"lammps": ls}
+        for name in builds:
+            ratios = [x / y for x, y in zip(gs[name], ls)]
+            report["speed"][label][name] = {"gdem": gs[name], "ratio": ratios}
+            print(f"{label:12s} {name:8s} gdem {statistics.median(gs[name]):.3g}  LAMMPS"
+                  f" {statistics.median(ls):.3g} particle-steps/s  ratio"
+                  f" {statistics.median(ratios):.2f} (median of {a.runs};"
+                  f" range {min(ratios):.2f}-{max(ratios):.2f})")
+
+    # Within gdem (the fastest build), against frictional velocity Verlet in a fixed cell,
+    # alternating: Gear 3, simple shear at I = 5e-4, frictionless, two threads.
+    fast = builds["native" if "native" in builds else "portable"][1]
+    variants = {"base": [], "gear3": ["--integrator", "gear3"], "shear": ["--cell", "shear"],
+                "frictionless": ["--law", "frictionless"], "threads2": ["--threads", "2"]}
+    speeds = {v: [] for v in variants}
+    for _ in range(a.runs):
+        for v, extra in variants.items():
+            args = common + ["--zeta", repr(a.zeta), "--steps", str(a.steps)] + extra  # later wins
+            speeds[v].append(gdem_bench(fast, data, args)["particle_steps_per_second"])
+    report["within_gdem"] = speeds
+    for v in variants:
+        if v == "base":
+            continue
+        r = [x / y for x, y in zip(speeds[v], speeds["base"])]
+        print(f"within gdem: {v:12s} / frictional Verlet fixed cell: speed ratio"
+              f" {statistics.median(r):.3f} (median of {a.runs}; range {min(r):.3f}-{max(r):.3f})")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(report, f, indent=1)

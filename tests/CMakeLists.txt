@@ -19,6 +19,11 @@ gdem_test(traits_test traits_test.cpp)
 gdem_test(protocol_test protocol_test.cpp)
 gdem_test(checkpoint_test checkpoint_test.cpp)
 gdem_test(io_test io_test.cpp)
+# The contact kernel's vector lanes against one contact at a time, for the baseline
+# instruction set and for this machine's (-march=native: AVX-512 lanes where it has them).
+gdem_test(kernel_test kernel_test.cpp)
+gdem_test(kernel_test_native kernel_test.cpp)
+target_compile_options(kernel_test_native PRIVATE -march=native)
 # Numerical accuracy and physics tests, apart from the unit tests.
 gdem_test(collision_test accuracy/collision_test.cpp)
 gdem_test(convergence_test accuracy/convergence_test.cpp)

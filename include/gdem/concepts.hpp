@@ -2,11 +2,13 @@
 #pragma once
 
 #include <concepts>
+#include <type_traits>
 #include <vector>
 
 #include "gdem/core/contact_kinematics.hpp"
 #include "gdem/core/pair_list.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/core/simd.hpp"
 #include "gdem/core/types.hpp"
 
 namespace gdem {
@@ -23,8 +25,10 @@ namespace gdem {
 /// | `law.friction_coefficient()`| mu (0 if frictionless): sets the rattler rule            |
 /// | `law.normal_stiffness()`    | kN (force / length): sets the stability limit of dt      |
 ///
-/// The driver calls `evaluate` only while the discs overlap, once per step, with the step's
-/// slip `kin.slip`, and resets `hist` to `History{}` as soon as they separate. To
+/// The driver calls `evaluate` once per step for every listed pair and keeps the result only
+/// while the discs overlap, with the step's slip `kin.slip`, and resets `hist` to
+/// `History{}` as soon as they separate (so a law must return finite values for a pair that
+/// does not touch, overlap < 0, and never throw). To
 /// re-evaluate forces without advancing time it passes a copy of the history and a zero
 /// slip, so no law needs to know about it.
 template <class L>
@@ -35,6 +39,36 @@ concept ContactLaw =
       { law.evaluate(kin, hist) } -> std::same_as<ContactForce>;
       { law.friction_coefficient() } -> std::convertible_to<double>;
       { law.normal_stiffness() } -> std::convertible_to<double>;
+    };
+
+/// The history of a law (or a law's slot) for lane type T: `HistoryOf<T>` where the law has
+/// one, else its History (a law written for one contact at a time).
+template <class L, class T>
+struct HistoryOf {
+  using type = typename L::History;
+};
+template <class L, class T>
+  requires requires { typename L::template HistoryOf<T>; }
+struct HistoryOf<L, T> {
+  using type = typename L::template HistoryOf<T>;
+};
+template <class L, class T>
+using HistoryOfT = typename HistoryOf<L, T>::type;
+
+/// A contact law the driver can evaluate simd::width contacts at a time (its fast path):
+/// `L::template HistoryOf<T>` with History = HistoryOf<double> (made of T's, one per double of
+/// History), and `evaluate` a template on the lane type T (double or simd::Doubles), written
+/// with simd::select / min / max / sqrt instead of branches. Every lane is evaluated, touching
+/// or not: a law must give finite results for any finite kinematics. A law that is not
+/// vectorised still works, one contact at a time.
+template <class L>
+concept VectorisedLaw =
+    ContactLaw<L> && requires(const L& law, const ContactKinematicsOf<simd::Doubles>& kin,
+                              HistoryOfT<L, simd::Doubles>& hist) {
+      requires std::same_as<typename L::History, HistoryOfT<L, double>>;
+      requires sizeof(HistoryOfT<L, simd::Doubles>) == sizeof(typename L::History) * simd::width ||
+                   std::is_empty_v<typename L::History>;
+      { law.evaluate(kin, hist) } -> std::same_as<ContactForceOf<simd::Doubles>>;
     };
 
 /// A time stepper (integrator) for the discs' fluctuating motion, m dv~/dt = F.

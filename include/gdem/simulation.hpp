@@ -2,6 +2,8 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -21,6 +23,7 @@
 #include "gdem/core/pair_list.hpp"
 #include "gdem/core/parallel.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/core/simd.hpp"
 #include "gdem/io/archive.hpp"
 
 namespace gdem {
@@ -274,6 +277,7 @@ class Simulation {
       pair_sqrt_mass_[k] = std::sqrt(pair_mass_[k]);
     }
     pair_force_.assign(pairs_.size(), Vec2::Zero());
+    if constexpr (packed_records) records_.resize(p_.size());
   }
 
   // The jerk (and angular jerk) at the current state: a central difference of the forces at
@@ -335,6 +339,7 @@ class Simulation {
     if (threads_ == 1) {
       Accumulator acc{p_.f.data(), disc_torques(), p_.size()};
       acc.clear();
+      pack_records();
       contacts(0, n_pairs, step, h, l, advance, acc);
       if (acc.coincident) throw_coincident(acc.ci, acc.cj);
       contact_virial_ = acc.virial;
@@ -397,6 +402,7 @@ class Simulation {
     const std::size_t n_pairs = pairs_.size();
     Accumulator& acc = accumulators_[t];
     acc.clear();
+    pack_records();  // shared out, with a barrier: every thread then reads all records
     contacts(n_pairs * t / nt, n_pairs * (t + 1) / nt, step, h, l, advance, acc);
     GDEM_PRAGMA(omp barrier)
     GDEM_FOR_EACH_DISC
@@ -461,71 +467,369 @@ class Simulation {
     std::conditional_t<rotating, std::vector<double>, detail::NoStorage> torque;
   };
 
-  // The contacts of pairs [k0, k1) of the list, summed into `acc`.
-  void contacts(std::size_t k0, std::size_t k1, double step, const Mat2& h,
-                [[maybe_unused]] const Mat2& l, [[maybe_unused]] bool advance, Accumulator& acc) {
-    Mat2 virial = Mat2::Zero();
-    DeepestContact deepest;
-    for (std::size_t k = k0; k < k1; ++k) {
-      const auto i = pairs_.i[k], j = pairs_.j[k];
-      const Vec2 r = h * (p_.s[j] - p_.s[i] + pairs_.shift[k]);
-      const double d2 = r.squaredNorm();
-      const double reach = p_.radius[i] + p_.radius[j];
-      if (d2 >= reach * reach) {
-        if constexpr (stores_history)
-          if (advance) history_[k] = History{};
-        pair_force_[k].setZero();
-        continue;
-      }
-      if (!(d2 > 0.0)) {
-        if (!acc.coincident) acc.coincident = true, acc.ci = i, acc.cj = j;
-        continue;
-      }
-      const double d = std::sqrt(d2);
-      const Vec2 n = r / d;
-      if (const double ratio = (reach - d) / std::min(p_.radius[i], p_.radius[j]);
-          ratio > deepest.ratio)
-        deepest = {ratio, i, j};
-      Vec2 v_rel = p_.v[j] - p_.v[i];
-      if constexpr (Cell::deforming) v_rel += l * r;
-      ContactKinematics kin{reach - d, -v_rel.dot(n), 0.0, pair_mass_[k]};
-      kin.sqrt_reduced_mass = pair_sqrt_mass_[k];
-      [[maybe_unused]] Vec2 t;
-      if constexpr (rotating) {
-        t = perp(n);
-        const auto& a = p_.angular;
-        kin.slip_rate = v_rel.dot(t) - (p_.radius[i] * a.omega[i] + p_.radius[j] * a.omega[j]);
-        if (advance) {
-          // Relative displacement over the step, projected on t at mid-step (midpoint rule
-          // for the turning contact frame).
-          Vec2 du = a.dr[j] - a.dr[i];
-          if constexpr (Cell::deforming) du += step * (l * r);
-          const Vec2 t_mid = perp((r - 0.5 * du).normalized());
-          kin.slip = du.dot(t_mid) - (p_.radius[i] * a.dtheta[i] + p_.radius[j] * a.dtheta[j]);
+  // The contacts of pairs [k0, k1) of the list, summed into `acc`: the advancing kernel (the
+  // springs take the step's slip and separated pairs lose their history) or the re-evaluating
+  // one (history read, never written).
+  void contacts(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
+                bool advance, Accumulator& acc) {
+    if (advance)
+      contact_kernel<true>(k0, k1, step, h, l, acc);
+    else
+      contact_kernel<false>(k0, k1, step, h, l, acc);
+  }
+
+  // The contact kernel. Entries go through the law in groups of simd::width (one contact
+  // per lane of a vector, T = simd::Doubles) when the law is written for both lane types
+  // (VectorisedLaw), one at a time otherwise and for the tail of the list (T = double): one
+  // body, `evaluate_lanes`, for both. Every lane of a vector is computed: a lane whose discs
+  // do not touch gets harmless kinematics and its result is discarded by selects, so no branch
+  // depends on the data (one contact at a time, a pair apart ends early instead). Per group,
+  // the discs' state is gathered (or, with AVX-512, transposed from records), the pair's force is
+  // stored with its entry, the virial is summed per lane (added in lane order at the end:
+  // the same sums in the same order every run), and the forces and torques are scattered
+  // onto the discs one lane at a time (the same disc can occur in several lanes).
+  static constexpr bool vectorised = VectorisedLaw<Law>;
+  using Lanes = std::conditional_t<vectorised, simd::Doubles, double>;
+  static constexpr std::size_t lanes = vectorised ? simd::width : 1;
+
+  // With AVX-512 each disc's kinematics are also kept as one 64-byte record (s, v, R, w, dr),
+  // written once per force evaluation: a lane group then loads 8 records whole and
+  // transposes them (simd::transpose8) instead of assembling 8 fields lane by lane.
+  static constexpr bool packed_records = vectorised && simd::transposes;
+  struct alignas(64) DiscRecord {
+    double x[8];
+  };
+  void pack_records() {
+    if constexpr (packed_records) {
+      GDEM_FOR_EACH_DISC
+      for (std::size_t i = 0; i < p_.size(); ++i) {
+        double* r = records_[i].x;
+        r[0] = p_.s[i].x();
+        r[1] = p_.s[i].y();
+        r[2] = p_.v[i].x();
+        r[3] = p_.v[i].y();
+        r[4] = p_.radius[i];
+        if constexpr (rotating) {
+          r[5] = p_.angular.omega[i];
+          r[6] = p_.angular.dr[i].x();
+          r[7] = p_.angular.dr[i].y();
+        } else {
+          r[5] = r[6] = r[7] = 0.0;
         }
       }
-      ContactForce c;
-      if constexpr (stores_history) {
-        History hist = history_[k];
-        c = law_.evaluate(kin, hist);
-        if (advance) history_[k] = hist;
-      } else {
-        History none{};
-        c = law_.evaluate(kin, none);
-      }
-      Vec2 fi = -c.fn * n;
-      if constexpr (rotating) {
-        fi += c.ft * t;
-        acc.torque[i] += p_.radius[i] * c.ft;
-        acc.torque[j] += p_.radius[j] * c.ft;
-      }
-      acc.f[i] += fi;
-      acc.f[j] -= fi;
-      pair_force_[k] = fi;
-      virial -= fi * r.transpose();
     }
-    acc.virial = virial;
+  }
+
+  // What the kernel reads: the list, the discs, the cell, the law.
+  struct KernelView {
+    Law law;
+    double h00, h01, h10, h11, l00, l01, l10, l11, step;
+    const std::uint32_t *pi, *pj;
+    const double *shift, *s, *v, *radius, *m_ij, *sqrt_m_ij;
+    const double *omega, *dr, *dtheta;  // rotating scenes only
+    History* hist;                      // laws with history only
+    const DiscRecord* records;          // packed_records only
+  };
+  // One end of the pairs of a lane group: position, velocity, radius, spin, displacement.
+  template <class T>
+  struct DiscLanes {
+    T sx, sy, vx, vy, r, w, drx, dry;
+  };
+  template <class T>
+  [[gnu::always_inline]] static inline DiscLanes<T> load_discs(const KernelView& w,
+                                                               const std::uint32_t* idx,
+                                                               std::size_t k) {
+    DiscLanes<T> d{};
+    if constexpr (packed_records && simd::is_vector<T>) {
+      const double* rows[simd::width];
+      for (std::size_t l = 0; l < simd::width; ++l) rows[l] = w.records[idx[k + l]].x;
+      T c[8];
+      simd::transpose8(rows, c);
+      d = {c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]};
+    } else {
+      d.sx = gather<T>(w.s, idx, k, 2, 0);
+      d.sy = gather<T>(w.s, idx, k, 2, 1);
+      d.vx = gather<T>(w.v, idx, k, 2, 0);
+      d.vy = gather<T>(w.v, idx, k, 2, 1);
+      d.r = gather<T>(w.radius, idx, k, 1, 0);
+      if constexpr (rotating) {
+        d.w = gather<T>(w.omega, idx, k, 1, 0);
+        d.drx = gather<T>(w.dr, idx, k, 2, 0);
+        d.dry = gather<T>(w.dr, idx, k, 2, 1);
+      }
+    }
+    return d;
+  }
+  // What a group of lanes gives back: the force on i and the branch vector, the torques on
+  // i and j, the overlap (0 unless touching) and the smaller radius, and 1 for a pair at
+  // zero distance or not finite (no normal exists).
+  template <class T>
+  struct LaneOut {
+    T fx, fy, rx, ry, torque_i, torque_j, overlap, smaller_radius, undefined;
+  };
+
+  // Disc data of lanes k, k+1, ...: base[idx[k + l] * stride + c].
+  template <class T>
+  [[gnu::always_inline]] static inline T gather(const double* base, const std::uint32_t* idx,
+                                                std::size_t k, std::size_t stride, std::size_t c) {
+    if constexpr (simd::is_vector<T> && simd::transposes) {
+      return simd::gather8(base, idx + k, stride, c);
+    } else if constexpr (simd::is_vector<T>) {
+      T x{};
+      for (std::size_t l = 0; l < simd::width; ++l)
+        x[l] = base[std::size_t(idx[k + l]) * stride + c];
+      return x;
+    } else {
+      return base[std::size_t(idx[k]) * stride + c];
+    }
+  }
+  // Entry data of lanes k, k+1, ...: base[(k + l) * stride + c].
+  template <class T>
+  [[gnu::always_inline]] static inline T entries(const double* base, std::size_t k,
+                                                 std::size_t stride, std::size_t c) {
+    if constexpr (simd::is_vector<T>) {
+      T x{};
+      for (std::size_t l = 0; l < simd::width; ++l) x[l] = base[(k + l) * stride + c];
+      return x;
+    } else {
+      return base[k * stride + c];
+    }
+  }
+
+  // The history of lanes k, k+1, ... as the law's HistoryOf<T> (a History is made of
+  // doubles: double c of lane l goes to lane l of member c), and back, where separated
+  // lanes get a fresh History.
+  static constexpr std::size_t history_doubles =
+      stores_history ? sizeof(History) / sizeof(double) : 0;
+  template <class T>
+  using HistoryLanes = HistoryOfT<Law, T>;
+  template <class T>
+  static HistoryLanes<T> load_history([[maybe_unused]] const History* h,
+                                      [[maybe_unused]] std::size_t k) {
+    if constexpr (!stores_history) {
+      return {};
+    } else if constexpr (!simd::is_vector<T>) {
+      return h[k];
+    } else {
+      std::array<T, history_doubles> a;
+      for (std::size_t l = 0; l < simd::width; ++l) {
+        const auto x = std::bit_cast<std::array<double, history_doubles>>(h[k + l]);
+        for (std::size_t c = 0; c < history_doubles; ++c) a[c][l] = x[c];
+      }
+      return std::bit_cast<HistoryLanes<T>>(a);
+    }
+  }
+  template <class T, class M>
+  static void store_history(History* h, std::size_t k, const M& live, const HistoryLanes<T>& x) {
+    if constexpr (!simd::is_vector<T>) {
+      h[k] = live ? x : History{};
+    } else {
+      const auto a = std::bit_cast<std::array<T, history_doubles>>(x);
+      const auto fresh = std::bit_cast<std::array<double, history_doubles>>(History{});
+      for (std::size_t l = 0; l < simd::width; ++l) {
+        std::array<double, history_doubles> y;
+        for (std::size_t c = 0; c < history_doubles; ++c) y[c] = live[l] ? a[c][l] : fresh[c];
+        h[k + l] = std::bit_cast<History>(y);
+      }
+    }
+  }
+
+  // Entries k, k+1, ... (one per lane of T).
+  template <class T, bool Advance>
+  [[gnu::always_inline]] static inline LaneOut<T> evaluate_lanes(const KernelView& w,
+                                                                 std::size_t k) {
+    using simd::select;
+    const T zero{}, one = simd::broadcast<T>(1.0);
+    const DiscLanes<T> a = load_discs<T>(w, w.pi, k), b = load_discs<T>(w, w.pj, k);
+    T shift_x, shift_y;
+    if constexpr (simd::is_vector<T> && simd::transposes) {
+      simd::deinterleave8(w.shift + 2 * k, shift_x, shift_y);
+    } else {
+      shift_x = entries<T>(w.shift, k, 2, 0);
+      shift_y = entries<T>(w.shift, k, 2, 1);
+    }
+    const T dsx = b.sx - a.sx + shift_x, dsy = b.sy - a.sy + shift_y;
+    const T rx = w.h00 * dsx + w.h01 * dsy, ry = w.h10 * dsx + w.h11 * dsy;
+    const T d2 = rx * rx + ry * ry;
+    const T ri = a.r, rj = b.r;
+    const T reach = ri + rj, reach2 = reach * reach;
+    if constexpr (!simd::is_vector<T>) {
+      if (!(d2 < reach2)) {  // one contact at a time: a pair apart (or not finite) ends here
+        if constexpr (stores_history && Advance) w.hist[k] = History{};
+        LaneOut<T> o{};
+        o.undefined = d2 >= reach2 ? 0.0 : 1.0;
+        return o;
+      }
+    }
+    const auto live = simd::both(d2<reach2, d2> zero);
+    const T inv_d = simd::rsqrt(select(live, d2, reach2));
+    const T d = select(live, d2, reach2) * inv_d;
+    const T nx = rx * inv_d, ny = ry * inv_d;
+    T vrx = b.vx - a.vx, vry = b.vy - a.vy;
+    if constexpr (Cell::deforming) {
+      vrx += w.l00 * rx + w.l01 * ry;
+      vry += w.l10 * rx + w.l11 * ry;
+    }
+    ContactKinematicsOf<T> kin{reach - d, -(vrx * nx + vry * ny), zero,
+                               entries<T>(w.m_ij, k, 1, 0)};
+    kin.sqrt_reduced_mass = entries<T>(w.sqrt_m_ij, k, 1, 0);
+    [[maybe_unused]] const T tx = -ny, ty = nx;
+    if constexpr (rotating) {
+      kin.slip_rate = vrx * tx + vry * ty - (ri * a.w + rj * b.w);
+      if constexpr (Advance) {
+        // Relative displacement over the step, projected on t at mid-step (midpoint rule
+        // for the turning contact frame).
+        T dux = b.drx - a.drx, duy = b.dry - a.dry;
+        if constexpr (Cell::deforming) {
+          dux += w.step * (w.l00 * rx + w.l01 * ry);
+          duy += w.step * (w.l10 * rx + w.l11 * ry);
+        }
+        const T mx = rx - 0.5 * dux, my = ry - 0.5 * duy;
+        const T mid2 = mx * mx + my * my;
+        const T inv_mid = simd::rsqrt(select(mid2 > zero, mid2, reach2));
+        kin.slip = (duy * mx - dux * my) * inv_mid - (ri * gather<T>(w.dtheta, w.pi, k, 1, 0) +
+                                                      rj * gather<T>(w.dtheta, w.pj, k, 1, 0));
+      }
+    }
+    HistoryLanes<T> hk = load_history<T>(w.hist, k);
+    const ContactForceOf<T> c = w.law.evaluate(kin, hk);
+    if constexpr (stores_history && Advance) store_history<T>(w.hist, k, live, hk);
+    const T fn = select(live, c.fn, zero);
+    LaneOut<T> o{-fn * nx, -fn * ny, rx, ry, zero, zero, zero, zero, zero};
+    if constexpr (rotating) {
+      const T ft = select(live, c.ft, zero);
+      o.fx += ft * tx;
+      o.fy += ft * ty;
+      o.torque_i = ri * ft;
+      o.torque_j = rj * ft;
+    }
+    o.overlap = select(live, reach - d, zero);
+    o.smaller_radius = simd::min(ri, rj);
+    o.undefined = select(d2 >= reach2, zero, select(d2 > zero, zero, one));
+    return o;
+  }
+
+  // Sums of one kernel call: the virial per lane, the deepest contact, a pair with no normal.
+  template <class T>
+  struct KernelSums {
+    T vxx{}, vxy{}, vyx{}, vyy{}, undefined{};
+  };
+
+  // Entries k, k+1, ...: evaluated, stored with their entries, scattered onto the discs.
+  // The pair forces go to the list as a block (interleaved x, y); the scatter then reads each
+  // entry's force back as one 2-vector, onto disc i and, opposite, disc j.
+  template <class T, bool Advance>
+  [[gnu::always_inline]] inline void take_lanes(const KernelView& w, std::size_t k, double* pf,
+                                                Accumulator& acc, KernelSums<T>& sums,
+                                                DeepestContact& deepest) {
+    constexpr std::size_t n = simd::is_vector<T> ? simd::width : 1;
+    const LaneOut<T> o = evaluate_lanes<T, Advance>(w, k);
+    if constexpr (!simd::is_vector<T>) {
+      if (o.smaller_radius == 0.0) {  // one contact at a time: the pair is apart, no force
+        pair_force_[k].setZero();
+        sums.undefined += o.undefined;
+        return;
+      }
+    }
+    sums.vxx -= o.fx * o.rx;
+    sums.vxy -= o.fx * o.ry;
+    sums.vyx -= o.fy * o.rx;
+    sums.vyy -= o.fy * o.ry;
+    sums.undefined += o.undefined;
+    constexpr bool block_store = simd::is_vector<T> && simd::transposes;
+    if constexpr (block_store) simd::store_interleaved8(o.fx, o.fy, pf + 2 * k);
+    alignas(64) double overlap[n], r_min[n];
+    [[maybe_unused]] alignas(64) double torque_i[n], torque_j[n];
+    simd::store(o.overlap, overlap);
+    simd::store(o.smaller_radius, r_min);
+    if constexpr (rotating) {
+      simd::store(o.torque_i, torque_i);
+      simd::store(o.torque_j, torque_j);
+    }
+    for (std::size_t l = 0; l < n; ++l) {
+      const std::uint32_t i = w.pi[k + l], j = w.pj[k + l];
+      // (read back whole after a block store; otherwise the two lanes are put together here:
+      // a 2-vector load right after two 8-byte stores would stall on store forwarding)
+      Vec2 fl;
+      if constexpr (block_store) {
+        fl = pair_force_[k + l];
+      } else {
+        fl = Vec2(simd::lane(o.fx, l), simd::lane(o.fy, l));
+        pair_force_[k + l] = fl;
+      }
+      acc.f[i] += fl;
+      acc.f[j] -= fl;
+      if constexpr (rotating) {
+        acc.torque[i] += torque_i[l];
+        acc.torque[j] += torque_j[l];
+      }
+      // the deepest contact, overlap / smaller radius (divided only for a new deepest)
+      if (overlap[l] > deepest.ratio * r_min[l]) deepest = {overlap[l] / r_min[l], i, j};
+    }
+  }
+
+  template <bool Advance>
+  void contact_kernel(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
+                      Accumulator& acc) {
+    KernelView w{law_,
+                 h(0, 0),
+                 h(0, 1),
+                 h(1, 0),
+                 h(1, 1),
+                 l(0, 0),
+                 l(0, 1),
+                 l(1, 0),
+                 l(1, 1),
+                 step,
+                 pairs_.i.data(),
+                 pairs_.j.data(),
+                 pairs_.shift.data()->data(),
+                 p_.s.data()->data(),
+                 p_.v.data()->data(),
+                 p_.radius.data(),
+                 pair_mass_.data(),
+                 pair_sqrt_mass_.data(),
+                 nullptr,
+                 nullptr,
+                 nullptr,
+                 history_ptr(),
+                 records_.data()};
+    if constexpr (rotating) {
+      w.omega = p_.angular.omega.data();
+      w.dr = p_.angular.dr.data()->data();
+      w.dtheta = p_.angular.dtheta.data();
+    }
+    double* const pf = pair_force_.data()->data();
+    DeepestContact deepest;
+    KernelSums<Lanes> vector_sums;
+    KernelSums<double> tail_sums;
+    std::size_t k = k0;
+    if constexpr (vectorised)
+      for (; k + lanes <= k1; k += lanes)
+        take_lanes<Lanes, Advance>(w, k, pf, acc, vector_sums, deepest);
+    for (; k < k1; ++k) take_lanes<double, Advance>(w, k, pf, acc, tail_sums, deepest);
+    acc.virial << simd::sum(vector_sums.vxx) + tail_sums.vxx,
+        simd::sum(vector_sums.vxy) + tail_sums.vxy, simd::sum(vector_sums.vyx) + tail_sums.vyx,
+        simd::sum(vector_sums.vyy) + tail_sums.vyy;
     acc.deepest = deepest;
+    if (simd::sum(vector_sums.undefined) + tail_sums.undefined > 0.0 && !acc.coincident) {
+      for (std::size_t e = k0; e < k1; ++e) {
+        const auto i = pairs_.i[e], j = pairs_.j[e];
+        const double d2 = (h * (p_.s[j] - p_.s[i] + pairs_.shift[e])).squaredNorm();
+        const double reach = p_.radius[i] + p_.radius[j];
+        if (!(d2 >= reach * reach) && !(d2 > 0.0)) {
+          acc.coincident = true, acc.ci = i, acc.cj = j;
+          break;
+        }
+      }
+    }
+  }
+
+  History* history_ptr() {
+    if constexpr (stores_history)
+      return history_.data();
+    else
+      return nullptr;
   }
 
   [[noreturn]] static void throw_coincident(std::size_t i, std::size_t j) {
@@ -543,6 +847,7 @@ class Simulation {
   PairList pairs_, new_pairs_;
   [[no_unique_address]] HistoryStore history_{};
   [[no_unique_address]] HistoryStore new_history_{};
+  std::vector<DiscRecord> records_;  ///< packed_records: the discs' kinematics, per evaluation
   std::vector<Vec2> pair_force_;
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   int threads_ = 1;

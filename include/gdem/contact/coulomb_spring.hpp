@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "gdem/core/contact_kinematics.hpp"
+#include "gdem/core/simd.hpp"
 
 namespace gdem::contact {
 
@@ -29,28 +30,33 @@ class CoulombSpring {
     double mu = 0.5;
     double zeta_t = 0.0;
   };
-  struct History {
-    double u = 0.0;  ///< elastic tangential displacement (length)
+  /// The spring, per contact (T = double) or per lane of a vector of contacts.
+  template <class T>
+  struct HistoryOf {
+    T u{};  ///< elastic tangential displacement (length)
   };
+  using History = HistoryOf<double>;
 
   CoulombSpring() = default;
-  CoulombSpring(const Params& p, double kn) : p_(p), kt_(p.kt_over_kn * kn) {
+  CoulombSpring(const Params& p, double kn)
+      : p_(p),
+        kt_(p.kt_over_kn * kn),
+        two_zeta_sqrt_kt_(2.0 * p.zeta_t * std::sqrt(kt_)),
+        inv_kt_(1.0 / kt_) {
     if (!(p.kt_over_kn > 0.0)) throw std::invalid_argument("contact: kt_over_kn must be positive");
     if (!(p.mu >= 0.0)) throw std::invalid_argument("contact: mu must be >= 0");
     if (!(p.zeta_t >= 0.0)) throw std::invalid_argument("contact: zeta_t must be >= 0");
   }
 
-  double force(const ContactKinematics& k, double fn, History& h) const {
-    h.u += k.slip;
-    const double damper = p_.zeta_t > 0.0
-                              ? 2.0 * p_.zeta_t * std::sqrt(kt_) * k.sqrt_reduced_mass * k.slip_rate
-                              : 0.0;
-    double ft = kt_ * h.u + damper;
-    const double cap = p_.mu * fn;
-    if (std::abs(ft) > cap) {
-      ft = std::copysign(cap, ft);
-      h.u = (ft - damper) / kt_;
-    }
+  /// Branch-free (min/max and selects): T = double or simd::Doubles, the same arithmetic.
+  template <class T>
+  T force(const ContactKinematicsOf<T>& k, const T& fn, HistoryOf<T>& h) const {
+    const T u = h.u + k.slip;
+    const T damper = two_zeta_sqrt_kt_ * k.sqrt_reduced_mass * k.slip_rate;
+    const T trial = kt_ * u + damper;
+    const T cap = p_.mu * fn;
+    const T ft = simd::min(simd::max(trial, -cap), cap);
+    h.u = simd::select(ft == trial, u, (ft - damper) * inv_kt_);
     return ft;
   }
   double mu() const { return p_.mu; }
@@ -60,6 +66,8 @@ class CoulombSpring {
  private:
   Params p_{};
   double kt_ = 1e4;
+  double two_zeta_sqrt_kt_ = 0.0;
+  double inv_kt_ = 1e-4;
 };
 
 }  // namespace gdem::contact

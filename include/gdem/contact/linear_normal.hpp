@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "gdem/core/contact_kinematics.hpp"
+#include "gdem/core/simd.hpp"
 
 namespace gdem::contact {
 
@@ -35,9 +36,11 @@ class LinearNormal {
       throw std::invalid_argument("contact: zeta must lie in [0, 1]");
   }
 
-  double force(const ContactKinematics& k) const {
-    const double gn = two_zeta_sqrt_kn_ * k.sqrt_reduced_mass;
-    return std::max(0.0, p_.kn * k.overlap + gn * k.overlap_rate);
+  /// T = double for one contact, simd::Doubles for a vector of them (core/simd.hpp).
+  template <class T>
+  T force(const ContactKinematicsOf<T>& k) const {
+    const T gn = two_zeta_sqrt_kn_ * k.sqrt_reduced_mass;
+    return simd::max(p_.kn * k.overlap + gn * k.overlap_rate, T{});
   }
   double stiffness() const { return p_.kn; }
   const Params& params() const { return p_; }

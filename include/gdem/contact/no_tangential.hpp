@@ -9,10 +9,15 @@ namespace gdem::contact {
 struct NoTangential {
   static constexpr bool produces_torque = false;
   struct Params {};
-  struct History {};
+  template <class T>
+  struct HistoryOf {};
+  using History = HistoryOf<double>;
   NoTangential() = default;
   NoTangential(const Params&, double) {}
-  double force(const ContactKinematics&, double, History&) const { return 0.0; }
+  template <class T>
+  T force(const ContactKinematicsOf<T>&, const T&, HistoryOf<T>&) const {
+    return T{};
+  }
   double mu() const { return 0.0; }
   Params params() const { return {}; }
 };

@@ -77,21 +77,32 @@ struct Particles {
   }
 };
 
-/// The drift r += v dt shared by the kick-drift steppers, which also records the step's
-/// displacement and rotation of a rotating scene (the slip of its tangential springs).
+/// The kick and drift of the kick-drift steppers in one pass over the discs:
+///   v += tau F/m,  w += tau T/I,  s += h^-1 dt v,
+/// and, in a rotating scene, the step's displacement dr = dt v and rotation dtheta = dt w
+/// (the slip of its tangential springs). tau = 0 is a drift alone.
 template <bool R>
-void drift(Particles<R>& p, double dt, const Mat2& h_inv) {
+void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv) {
   const Mat2 m = h_inv * dt;
   GDEM_FOR_EACH_DISC
-  for (std::size_t i = 0; i < p.size(); ++i) p.s[i] += m * p.v[i];
-  if constexpr (R) {
-    auto& a = p.angular;
-    GDEM_FOR_EACH_DISC
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      a.dr[i] = dt * p.v[i];
-      a.dtheta[i] = dt * a.omega[i];
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Vec2 v = p.v[i] + (tau * p.inv_mass[i]) * p.f[i];
+    p.v[i] = v;
+    p.s[i] += m * v;
+    if constexpr (R) {
+      auto& a = p.angular;
+      const double w = a.omega[i] + tau * a.inv_inertia[i] * a.torque[i];
+      a.omega[i] = w;
+      a.dr[i] = dt * v;
+      a.dtheta[i] = dt * w;
     }
   }
+}
+
+/// The drift r += v dt alone (symplectic Euler's prediction).
+template <bool R>
+void drift(Particles<R>& p, double dt, const Mat2& h_inv) {
+  kick_drift(p, 0.0, dt, h_inv);
 }
 
 }  // namespace gdem

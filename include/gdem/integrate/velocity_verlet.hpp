@@ -37,8 +37,7 @@ struct VelocityVerlet {
 
   template <bool R>
   static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv) {
-    kick(p, 0.5 * dt);
-    drift(p, dt, h_inv);
+    kick_drift(p, 0.5 * dt, dt, h_inv);
   }
 
   template <bool R>

@@ -1,0 +1,232 @@
+// Lanes of doubles for the contact kernel: one type for one contact (double) and one for
+// `simd::width` contacts at once (a GCC/Clang vector), with the few operations a contact
+// law needs written once for both.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
+namespace gdem::simd {
+
+/// Contacts per vector: as wide as the instruction set the code is compiled for (AVX-512: 8,
+/// AVX: 4, otherwise 2, one SSE2 register on x86-64). A build for the machine it runs on
+/// (-march=native, GDEM_NATIVE) gets the widest.
+#if defined(__AVX512F__)
+inline constexpr std::size_t width = 8;
+#elif defined(__AVX__)
+inline constexpr std::size_t width = 4;
+#else
+inline constexpr std::size_t width = 2;
+#endif
+
+/// `width` doubles, element-wise arithmetic (with doubles broadcast), comparisons giving
+/// masks, `v[l]` for lane l.
+using Doubles = double __attribute__((vector_size(width * sizeof(double))));
+
+/// The lane type of a law evaluated one contact at a time, and its mask.
+template <class T>
+inline constexpr bool is_vector = !std::is_same_v<T, double>;
+
+/// T filled with x.
+template <class T>
+inline T broadcast(double x) {
+  if constexpr (is_vector<T>)
+    return T{} + x;
+  else
+    return x;
+}
+
+/// mask ? a : b, lane by lane (a mask is `bool` for double, a comparison's result for a
+/// vector). Both sides are always computed: write laws so that every lane's arithmetic is
+/// harmless (no branch, so no division that only some lanes would take).
+template <class M, class T>
+inline T select(const M& mask, const T& a, const T& b) {
+  return mask ? a : b;
+}
+
+template <class T>
+inline T max(const T& a, const T& b) {
+  return select(a > b, a, b);
+}
+template <class T>
+inline T min(const T& a, const T& b) {
+  return select(a < b, a, b);
+}
+
+/// Lane-wise square root (vector instructions where the lanes fill a register).
+template <class T>
+inline T sqrt(const T& x) {
+  if constexpr (!is_vector<T>) {
+    return std::sqrt(x);
+  } else {
+#if defined(__AVX512F__)
+    return T(_mm512_mask_sqrt_pd(__m512d(x), 0xff, __m512d(x)));  // (unmasked: a GCC warning)
+#elif defined(__AVX__)
+    return T(_mm256_sqrt_pd(__m256d(x)));
+#elif defined(__SSE2__)
+    return T(_mm_sqrt_pd(__m128d(x)));
+#else
+    T r;
+    for (std::size_t l = 0; l < width; ++l) r[l] = std::sqrt(x[l]);
+    return r;
+#endif
+  }
+}
+
+/// Lane-wise 1 / sqrt(x) for x > 0. With AVX-512: the 14-bit estimate (vrsqrt14pd) and two
+/// Newton steps, within 2 ulp of the correctly rounded value and without a division;
+/// elsewhere 1 / sqrt(x).
+template <class T>
+inline T rsqrt(const T& x) {
+#if defined(__AVX512F__)
+  if constexpr (is_vector<T>) {
+    T y = T(_mm512_mask_rsqrt14_pd(__m512d(x), 0xff, __m512d(x)));
+    const T half_x = 0.5 * x;
+    y = y * (1.5 - half_x * y * y);
+    return y * (1.5 - half_x * y * y);
+  }
+#endif
+  return 1.0 / simd::sqrt(x);
+}
+
+/// Whether 8-double records can be loaded whole and transposed into lanes (AVX-512).
+#if defined(__AVX512F__)
+inline constexpr bool transposes = true;
+// The masked forms of the intrinsics (all lanes set) are used where the plain ones start
+// from _mm512_undefined_pd, which GCC 12 reports as an uninitialised read.
+
+/// Rows r[0..7] (8 doubles each, 64-byte aligned) transposed: column c = lane l of row l's
+/// double c, written to cols[c]. Three stages of 8 shuffles.
+inline void transpose8(const double* const rows[8], Doubles cols[8]) {
+  __m512d r[8], t[8], u[8];
+  for (int l = 0; l < 8; ++l) {
+    r[l] = _mm512_load_pd(rows[l]);
+    // Opaque to the optimiser: GCC would otherwise fold the loads and shuffles back into
+    // eight-way gathers (vgatherdpd), several times slower here.
+    __asm__("" : "+v"(r[l]));
+  }
+  for (int p = 0; p < 4; ++p) {
+    t[2 * p] = _mm512_mask_unpacklo_pd(r[2 * p], 0xff, r[2 * p], r[2 * p + 1]);
+    t[2 * p + 1] = _mm512_mask_unpackhi_pd(r[2 * p], 0xff, r[2 * p], r[2 * p + 1]);
+  }
+  for (int h = 0; h < 2; ++h) {  // rows 0-3, then 4-7
+    u[4 * h + 0] = _mm512_mask_shuffle_f64x2(t[4 * h + 0], 0xff, t[4 * h + 0], t[4 * h + 2], 0x88);
+    u[4 * h + 1] = _mm512_mask_shuffle_f64x2(t[4 * h + 0], 0xff, t[4 * h + 0], t[4 * h + 2], 0xDD);
+    u[4 * h + 2] = _mm512_mask_shuffle_f64x2(t[4 * h + 1], 0xff, t[4 * h + 1], t[4 * h + 3], 0x88);
+    u[4 * h + 3] = _mm512_mask_shuffle_f64x2(t[4 * h + 1], 0xff, t[4 * h + 1], t[4 * h + 3], 0xDD);
+  }
+  cols[0] = Doubles(_mm512_mask_shuffle_f64x2(u[0], 0xff, u[0], u[4], 0x88));
+  cols[4] = Doubles(_mm512_mask_shuffle_f64x2(u[0], 0xff, u[0], u[4], 0xDD));
+  cols[2] = Doubles(_mm512_mask_shuffle_f64x2(u[1], 0xff, u[1], u[5], 0x88));
+  cols[6] = Doubles(_mm512_mask_shuffle_f64x2(u[1], 0xff, u[1], u[5], 0xDD));
+  cols[1] = Doubles(_mm512_mask_shuffle_f64x2(u[2], 0xff, u[2], u[6], 0x88));
+  cols[5] = Doubles(_mm512_mask_shuffle_f64x2(u[2], 0xff, u[2], u[6], 0xDD));
+  cols[3] = Doubles(_mm512_mask_shuffle_f64x2(u[3], 0xff, u[3], u[7], 0x88));
+  cols[7] = Doubles(_mm512_mask_shuffle_f64x2(u[3], 0xff, u[3], u[7], 0xDD));
+}
+
+/// Lane l = base[idx[l] * stride + c]: eight scalar loads put in place one by one (the
+/// hardware gather, vgatherdpd, is slower here; the empty asm keeps GCC from making one).
+inline Doubles gather8(const double* base, const std::uint32_t* idx, std::size_t stride,
+                       std::size_t c) {
+  __m128d q[4];
+  for (int p = 0; p < 4; ++p) {
+    q[p] = _mm_loadh_pd(_mm_load_sd(base + std::size_t(idx[2 * p]) * stride + c),
+                        base + std::size_t(idx[2 * p + 1]) * stride + c);
+    __asm__("" : "+x"(q[p]));
+  }
+  const __m256d lo = _mm256_insertf128_pd(_mm256_castpd128_pd256(q[0]), q[1], 1);
+  const __m256d hi = _mm256_insertf128_pd(_mm256_castpd128_pd256(q[2]), q[3], 1);
+  const __m512d z = _mm512_setzero_pd();
+  const __m512d low = _mm512_mask_insertf64x4(z, 0xff, z, lo, 0);
+  return Doubles(_mm512_mask_insertf64x4(low, 0xff, low, hi, 1));
+}
+
+/// Lanes of an interleaved pair array (x0 y0 x1 y1 ...): two loads and two permutations.
+inline void deinterleave8(const double* xy, Doubles& x, Doubles& y) {
+  const __m512d a = _mm512_loadu_pd(xy), b = _mm512_loadu_pd(xy + 8);
+  x = Doubles(_mm512_permutex2var_pd(a, _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0), b));
+  y = Doubles(_mm512_permutex2var_pd(a, _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1), b));
+}
+
+/// x, y lanes written interleaved (x0 y0 x1 y1 ...) to 16 doubles.
+inline void store_interleaved8(const Doubles& x, const Doubles& y, double* xy) {
+  const __m512d lo =
+      _mm512_mask_unpacklo_pd(__m512d(x), 0xff, __m512d(x), __m512d(y));  // lanes 0 2 4 6 as x y
+  const __m512d hi =
+      _mm512_mask_unpackhi_pd(__m512d(x), 0xff, __m512d(x), __m512d(y));  // lanes 1 3 5 7
+  _mm512_storeu_pd(xy, _mm512_permutex2var_pd(lo, _mm512_set_epi64(11, 10, 3, 2, 9, 8, 1, 0), hi));
+  _mm512_storeu_pd(xy + 8,
+                   _mm512_permutex2var_pd(lo, _mm512_set_epi64(15, 14, 7, 6, 13, 12, 5, 4), hi));
+}
+#else
+inline constexpr bool transposes = false;
+// Declared only, for code that names them in branches discarded without AVX-512.
+template <class... A>
+void transpose8(A&&...);
+template <class... A>
+Doubles gather8(A&&...);
+template <class... A>
+void deinterleave8(A&&...);
+template <class... A>
+void store_interleaved8(A&&...);
+#endif
+
+/// Writes the lanes of x to out[0 .. lanes).
+template <class T>
+inline void store(const T& x, double* out) {
+  if constexpr (is_vector<T>)
+    __builtin_memcpy(out, &x, sizeof(T));
+  else
+    *out = x;
+}
+
+/// a && b, !a for masks (bool for double, a comparison's result for a vector).
+template <class M>
+inline M both(const M& a, const M& b) {
+  if constexpr (std::is_same_v<M, bool>)
+    return a && b;
+  else
+    return a & b;
+}
+
+/// Lane l of a vector (a double is its own lane 0).
+template <class T>
+inline double lane(const T& x, [[maybe_unused]] std::size_t l) {
+  if constexpr (is_vector<T>)
+    return x[l];
+  else
+    return x;
+}
+
+/// The sum of the lanes, in lane order (so a reduction is the same from run to run).
+template <class T>
+inline double sum(const T& x) {
+  if constexpr (is_vector<T>) {
+    double s = 0.0;
+    for (std::size_t l = 0; l < width; ++l) s += x[l];
+    return s;
+  } else {
+    return x;
+  }
+}
+
+/// Whether any lane of a mask is set.
+template <class M>
+inline bool any(const M& mask) {
+  if constexpr (std::is_same_v<M, bool>) {
+    return mask;
+  } else {
+    bool r = false;
+    for (std::size_t l = 0; l < width; ++l) r = r || mask[l] != 0;
+    return r;
+  }
+}
+
+}  // namespace gdem::simd

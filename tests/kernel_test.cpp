@@ -1,0 +1,120 @@
+// The vectorised contact kernel against the same law evaluated one contact at a time.
+//
+// CTest builds this file twice: for the baseline instruction set (kernel_test, two lanes) and
+// for the build machine (kernel_test_native, -march=native: eight lanes and the packed-record
+// transposes on an AVX-512 machine), so that each path the kernel compiles to is checked.
+#define BOOST_TEST_MODULE kernel
+#include <boost/test/unit_test.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "gdem/catalogue.hpp"
+#include "support.hpp"
+
+using namespace gdem;
+using namespace gdem::test;
+
+namespace {
+
+/// The study's frictional law hidden behind a non-template evaluate: the driver must take it
+/// one contact at a time (the path any user law written for doubles alone takes).
+struct ScalarFrictional {
+  using History = contact::LinearFrictional::History;
+  static constexpr bool produces_torque = true;
+  contact::LinearFrictional law;
+  ContactForce evaluate(const ContactKinematics& k, History& h) const { return law.evaluate(k, h); }
+  double friction_coefficient() const { return law.friction_coefficient(); }
+  double normal_stiffness() const { return law.normal_stiffness(); }
+};
+
+static_assert(VectorisedLaw<contact::LinearFrictional>);
+static_assert(VectorisedLaw<contact::LinearFrictionless>);
+static_assert(ContactLaw<ScalarFrictional> && !VectorisedLaw<ScalarFrictional>);
+
+contact::LinearFrictional frictional() {
+  contact::LinearFrictional::Params p;
+  p.normal = {1e4, 0.7};
+  p.tangential = {1.0, 0.5, 0.0};
+  return contact::LinearFrictional(p);
+}
+
+// A dense, sheared, moving snapshot: 400 discs of radius 0.4-0.6 at packing fraction ~0.9 in a
+// cell sheared by 0.2 and deformed at a constant rate, so that every term of the kernel (the
+// affine velocity, the image shifts, rotation, sliding and sticking springs, separating
+// pairs) is exercised, and the list length is not a multiple of any vector width.
+template <class Law>
+auto sheared_sim(Law law) {
+  const double l = std::sqrt(400 * pi * 0.25 * 1.04 / 0.9);
+  auto p = random_discs<true>(400, 0.4, 0.6, 7, 0.5);
+  cell::Control shear;
+  shear.velocity_gradient(0, 1) = 0.05;
+  shear.mass = 1.0;
+  cell::Controlled cell(sheared(l, 0.2), shear);
+  Simulation<Law, integrate::VelocityVerlet, cell::Controlled, search::VerletList> sim(
+      std::move(law), cell, search::VerletList(0.1), std::move(p), 2e-4);
+  return sim;
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(vector_lanes_match_one_contact_at_a_time) {
+  auto fast = sheared_sim(frictional());
+  auto slow = sheared_sim(ScalarFrictional{frictional()});
+  BOOST_TEST_MESSAGE("lanes per vector: " << simd::width << ", packed records: "
+                                          << (simd::transposes ? "yes" : "no")
+                                          << ", list entries: " << fast.pairs().size());
+  BOOST_TEST(fast.pairs().size() % 8 != 0);
+  double worst_force = 0.0, worst_torque = 0.0, worst_history = 0.0, worst_position = 0.0;
+  for (int step = 0; step < 200; ++step) {
+    fast.step();
+    slow.step();
+    const auto &a = fast.particles(), &b = slow.particles();
+    double scale = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) scale = std::max(scale, b.f[i].norm());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      worst_force = std::max(worst_force, (a.f[i] - b.f[i]).norm() / scale);
+      worst_torque =
+          std::max(worst_torque, std::abs(a.angular.torque[i] - b.angular.torque[i]) / scale);
+      worst_position = std::max(worst_position, (a.s[i] - b.s[i]).norm());
+    }
+    BOOST_REQUIRE(fast.pairs().size() == slow.pairs().size());
+    for (std::size_t k = 0; k < fast.pairs().size(); ++k)
+      worst_history = std::max(worst_history, std::abs(fast.history()[k].u - slow.history()[k].u));
+  }
+  BOOST_TEST_MESSAGE("200 steps: force " << worst_force << ", torque " << worst_torque
+                                         << " (of the largest force), spring " << worst_history
+                                         << ", position " << worst_position);
+  // The lanes differ from the scalar path only by rounding (1 / sqrt by an estimate refined
+  // with Newton steps on AVX-512, the virial summed per lane): a few ulps per step.
+  BOOST_TEST(worst_force < 1e-10);
+  BOOST_TEST(worst_torque < 1e-10);
+  BOOST_TEST(worst_history < 1e-12);
+  BOOST_TEST(worst_position < 1e-12);
+  const Mat2 d = fast.contact_stress() - slow.contact_stress();
+  BOOST_TEST(d.norm() < 1e-10 * slow.contact_stress().norm());
+  BOOST_TEST(fast.deepest_contact().ratio == slow.deepest_contact().ratio,
+             boost::test_tools::tolerance(1e-12));
+  BOOST_TEST(fast.deepest_contact().i == slow.deepest_contact().i);
+  BOOST_TEST(fast.deepest_contact().j == slow.deepest_contact().j);
+}
+
+BOOST_AUTO_TEST_CASE(coincident_discs_are_refused_by_the_vector_path) {
+  // Two discs at one point, among others, in whatever lane they fall: the kernel cannot
+  // compute a normal and says which pair.
+  const Mat2 h = square(10.0);
+  std::vector<Disc> list;
+  for (int k = 0; k < 20; ++k) list.push_back({Vec2(0.5 + 0.45 * k, 5.0), 0.25});
+  list.push_back({list[13].r, 0.25});
+  auto p = discs<true>(h, list);
+  try {
+    Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Fixed,
+               search::VerletList>
+        sim(frictional(), cell::Fixed(h), search::VerletList(0.1), std::move(p), 1e-4);
+    BOOST_FAIL("coincident discs were accepted");
+  } catch (const std::runtime_error& e) {
+    BOOST_TEST_MESSAGE(e.what());
+    BOOST_TEST(std::string(e.what()).find("discs 13 and 20") != std::string::npos);
+  }
+}
