@@ -125,8 +125,18 @@ class Simulation {
   /// positive: f_c the force on j from i, l_c = r_j - r_i. The contact sum is accumulated
   /// while the forces are computed (at the positions the forces saw).
   Mat2 stress() const {
-    Mat2 kin = Mat2::Zero();
-    for (std::size_t i = 0; i < p_.size(); ++i) kin += p_.mass[i] * p_.v[i] * p_.v[i].transpose();
+    // four scalar sums (a Mat2 sum per disc stalls on store forwarding: the shear's cell
+    // evaluates this every step)
+    double kxx = 0.0, kxy = 0.0, kyx = 0.0, kyy = 0.0;
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      const double mx = p_.mass[i] * p_.v[i].x(), my = p_.mass[i] * p_.v[i].y();
+      kxx += mx * p_.v[i].x();
+      kxy += mx * p_.v[i].y();
+      kyx += my * p_.v[i].x();
+      kyy += my * p_.v[i].y();
+    }
+    Mat2 kin;
+    kin << kxx, kxy, kyx, kyy;
     return (contact_virial_ + kin) / cell_.area();
   }
   /// The contact part alone, sum_c f_c (x) l_c / A.
