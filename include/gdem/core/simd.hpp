@@ -29,7 +29,7 @@ inline constexpr std::size_t width = 2;
 /// masks, `v[l]` for lane l.
 using Doubles = double __attribute__((vector_size(width * sizeof(double))));
 
-/// The lane type of a law evaluated one contact at a time, and its mask.
+/// Whether T is a vector of lanes (simd::Doubles) rather than one contact's double.
 template <class T>
 inline constexpr bool is_vector = !std::is_same_v<T, double>;
 
@@ -214,18 +214,6 @@ inline double sum(const T& x) {
     return s;
   } else {
     return x;
-  }
-}
-
-/// Whether any lane of a mask is set.
-template <class M>
-inline bool any(const M& mask) {
-  if constexpr (std::is_same_v<M, bool>) {
-    return mask;
-  } else {
-    bool r = false;
-    for (std::size_t l = 0; l < width; ++l) r = r || mask[l] != 0;
-    return r;
   }
 }
 
