@@ -25,10 +25,11 @@ namespace gdem {
 /// | `law.friction_coefficient()`| mu (0 if frictionless): sets the rattler rule            |
 /// | `law.normal_stiffness()`    | kN (force / length): sets the stability limit of dt      |
 ///
-/// The driver calls `evaluate` once per step for every listed pair and keeps the result only
-/// while the discs overlap, with the step's slip `kin.slip`, and resets `hist` to
-/// `History{}` as soon as they separate (so a law must return finite values for a pair that
-/// does not touch, overlap < 0, and never throw). To
+/// The driver calls `evaluate` once per step, with the step's slip `kin.slip`, for every
+/// touching pair, and keeps the result only while the discs overlap; it resets `hist` to
+/// `History{}` as soon as they separate. The vectorised kernel (VectorisedLaw) evaluates
+/// whole groups of pairs, touching or not, so such a law must return finite values for
+/// overlap < 0 and never throw. To
 /// re-evaluate forces without advancing time it passes a copy of the history and a zero
 /// slip, so no law needs to know about it.
 template <class L>
