@@ -793,9 +793,9 @@ class Simulation {
                  step,
                  pairs_.i.data(),
                  pairs_.j.data(),
-                 pairs_.shift.data()->data(),
-                 p_.s.data()->data(),
-                 p_.v.data()->data(),
+                 doubles(pairs_.shift),
+                 doubles(p_.s),
+                 doubles(p_.v),
                  p_.radius.data(),
                  pair_mass_.data(),
                  pair_sqrt_mass_.data(),
@@ -806,10 +806,10 @@ class Simulation {
                  records_.data()};
     if constexpr (rotating) {
       w.omega = p_.angular.omega.data();
-      w.dr = p_.angular.dr.data()->data();
+      w.dr = doubles(p_.angular.dr);
       w.dtheta = p_.angular.dtheta.data();
     }
-    double* const pf = pair_force_.data()->data();
+    double* const pf = doubles(pair_force_);
     DeepestContact deepest;
     KernelSums<Lanes> vector_sums;
     KernelSums<double> tail_sums;
@@ -833,6 +833,12 @@ class Simulation {
         }
       }
     }
+  }
+
+  // A 2-vector array as its doubles (x0 y0 x1 y1 ...), without dereferencing an empty one.
+  static double* doubles(std::vector<Vec2>& a) { return reinterpret_cast<double*>(a.data()); }
+  static const double* doubles(const std::vector<Vec2>& a) {
+    return reinterpret_cast<const double*>(a.data());
   }
 
   History* history_ptr() {
