@@ -45,7 +45,8 @@ struct Options {
       "contacts, peak_rss_mb, ...}. --dump FILE first writes, from a separate run, the forces\n"
       "and torques after step 1 and the positions after step 100 (JSON, for comparisons).\n"
       "--order: the discs in the file's (tiled) order, shuffled at random (a long-mixed\n"
-      "sample), or sorted along rows of cells of one diameter (what spatial sorting gives).\n",
+      "sample), or in spatial order (rows of cells one diameter high, as the protocol runner "
+      "sorts).\n",
       why.c_str());
   std::exit(2);
 }
@@ -126,39 +127,16 @@ protocol::State tiled(const protocol::State& s, int k) {
   return t;
 }
 
-// The discs renumbered: shuffled at random, or sorted along rows of cells about one mean
-// diameter wide, alternate rows reversed (neighbours in space are near in memory). Springs
-// are dropped (a benchmark state has none to keep).
-protocol::State reordered(protocol::State s, const std::string& order) {
-  const std::size_t n = s.size();
-  std::vector<std::size_t> perm(n);
-  for (std::size_t i = 0; i < n; ++i) perm[i] = i;
-  if (order == "shuffled") {
-    std::mt19937_64 rng(7);
-    std::shuffle(perm.begin(), perm.end(), rng);
-  } else if (order == "sorted") {
-    const double d = measure::mean_diameter(s.radius);
-    const auto rows = std::max<long>(1, long(s.h(1, 1) / d)),
-               cols = std::max<long>(1, long(s.h(0, 0) / d));
-    auto key = [&](std::size_t i) {
-      const long r = std::min(rows - 1, long(wrap_unit(s.s[i].y()) * double(rows)));
-      const long c = std::min(cols - 1, long(wrap_unit(s.s[i].x()) * double(cols)));
-      return r * cols + (r % 2 ? cols - 1 - c : c);
-    };
-    std::stable_sort(perm.begin(), perm.end(),
-                     [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
-  } else {
-    return s;
-  }
-  protocol::State t = s;
-  for (std::size_t k = 0; k < n; ++k) {
-    t.radius[k] = s.radius[perm[k]];
-    t.s[k] = s.s[perm[k]];
-    t.v[k] = s.v[perm[k]];
-    t.omega[k] = s.omega[perm[k]];
-  }
-  t.springs.clear();
-  return t;
+// The discs renumbered: shuffled at random (a long-mixed sample), or in spatial order
+// (protocol::spatial_order, what the protocol runner does at every stage).
+protocol::State reordered(const protocol::State& s, const std::string& order) {
+  if (order == "sorted") return protocol::renumbered(s, protocol::spatial_order(s));
+  if (order != "shuffled") return s;
+  std::vector<std::uint32_t> perm(s.size());
+  for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = std::uint32_t(i);
+  std::mt19937_64 rng(7);
+  std::shuffle(perm.begin(), perm.end(), rng);
+  return protocol::renumbered(s, perm);
 }
 
 double peak_rss_mb() {

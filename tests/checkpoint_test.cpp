@@ -102,17 +102,25 @@ BOOST_AUTO_TEST_CASE(damaged_state_is_refused_with_its_path) {
 
 BOOST_AUTO_TEST_CASE(threaded_runs_repeat_bit_for_bit_and_agree_with_one_thread) {
   // Threads (OpenMP builds): the same thread count gives the same trajectory, bit for bit,
-  // whatever the timing; another count changes only the order of the force sums.
+  // whatever the timing. A team gathers each disc's force from its list entries in list
+  // order, so any team size gives the same forces; one thread (which scatters as it goes)
+  // differs only in the order of the sums.
   using Step = integrate::VelocityVerlet;
   auto serial = sheared_sample<Step>();
   BOOST_CHECK_THROW(serial.set_threads(0), std::invalid_argument);
 #ifdef _OPENMP
-  auto a = sheared_sample<Step>(), b = sheared_sample<Step>();
+  auto a = sheared_sample<Step>(), b = sheared_sample<Step>(), c = sheared_sample<Step>();
   a.set_threads(2);
   b.set_threads(2);
+  c.set_threads(3);
   serial.run(1);
   a.run(1);
   b.run(1);
+  c.run(1);
+  for (std::size_t i = 0; i < a.particles().size(); ++i) {
+    BOOST_TEST_REQUIRE((a.particles().f[i] == c.particles().f[i]));
+    BOOST_TEST_REQUIRE(a.particles().angular.torque[i] == c.particles().angular.torque[i]);
+  }
   double worst = 0.0;
   for (std::size_t i = 0; i < a.particles().size(); ++i) {
     const double scale = 1.0 + serial.particles().f[i].norm();

@@ -108,10 +108,11 @@ BOOST_AUTO_TEST_CASE(kinetic_energy_counts_translation_and_spin) {
   const double m0 = pi / 4.0, m1 = pi / 16.0;
   const double e = 0.5 * m0 * 0.25 + 0.5 * (0.5 * m0 * 0.25) * 4.0 + 0.5 * (0.5 * m1 / 16.0) * 1.0;
   BOOST_TEST(measure::kinetic_energy(p) == e, tt::tolerance(round_off));
-  // Leaving out the spin of disc 1, which touches nothing.
-  const double e_without = e - 0.5 * (0.5 * m1 / 16.0);
-  BOOST_TEST(measure::kinetic_energy_without_free_spin(p, {1, 0}) == e_without,
-             tt::tolerance(round_off));
+  // Leaving out disc 1, which touches nothing (it spins, at rest), then disc 0 (it moves
+  // and spins).
+  const double e1 = 0.5 * (0.5 * m1 / 16.0);
+  BOOST_TEST(measure::kinetic_energy_of_touching(p, {1, 0}) == e - e1, tt::tolerance(round_off));
+  BOOST_TEST(measure::kinetic_energy_of_touching(p, {0, 1}) == e1, tt::tolerance(round_off));
 }
 
 BOOST_AUTO_TEST_CASE(inertial_number_and_shear_rate_are_inverse) {

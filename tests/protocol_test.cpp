@@ -328,12 +328,14 @@ BOOST_AUTO_TEST_CASE(a_kinetic_energy_runaway_stops_the_run_naming_step_and_disc
 
 BOOST_AUTO_TEST_CASE(a_blow_up_stops_the_run_saying_what_and_keeps_the_last_good_state) {
   // Gear at dt = 1.0 sqrt(m_min/kN) is past its stability limit: once the compression has
-  // built lasting contacts, it explodes.
+  // built lasting contacts, it explodes (which check sees it first, the overlap, a non-finite
+  // value or the energy, depends on the trajectory's rounding).
   const auto what = blow_up_message(R"({"particles": {"count": 100}, "dt_factor": 1.0,
       "allow_unstable_dt": true, "stages": [{"type": "lattice"}, {"type": "compress"}]})",
                                     "gdem-blowup-test");
   BOOST_TEST(what.find("stage 'compress'") != std::string::npos);
   BOOST_TEST(what.find("dt_factor = 1") != std::string::npos);
   BOOST_TEST((what.find("overlap by") != std::string::npos ||
-              what.find("non-finite") != std::string::npos));
+              what.find("non-finite") != std::string::npos ||
+              what.find("kinetic-energy runaway") != std::string::npos));
 }

@@ -202,6 +202,7 @@ class Simulation {
     ar("deepest_i", deepest_.i);
     ar("deepest_j", deepest_.j);
     if constexpr (Ar::loading) {
+      gather_.valid = false;
       const std::size_t m = pairs_.i.size();
       ar.require(pairs_.j.size() == m && pairs_.shift.size() == m && pair_force_.size() == m &&
                      pair_mass_.size() == m && pair_sqrt_mass_.size() == m,
@@ -287,6 +288,7 @@ class Simulation {
       pair_sqrt_mass_[k] = std::sqrt(pair_mass_[k]);
     }
     pair_force_.assign(pairs_.size(), Vec2::Zero());
+    gather_.valid = false;
     if constexpr (packed_records) records_.resize(p_.size());
   }
 
@@ -350,7 +352,7 @@ class Simulation {
       Accumulator acc{p_.f.data(), disc_torques(), p_.size()};
       acc.clear();
       pack_records();
-      contacts(0, n_pairs, step, h, l, advance, acc);
+      contacts<true>(0, n_pairs, step, h, l, advance, acc);
       if (acc.coincident) throw_coincident(acc.ci, acc.cj);
       contact_virial_ = acc.virial;
       deepest_ = acc.deepest;
@@ -379,6 +381,7 @@ class Simulation {
           }
         }
         refresh_neighbours();
+        prepare_gather();
       } catch (...) {
         error = std::current_exception();
       }
@@ -394,39 +397,75 @@ class Simulation {
     ++steps_;
   }
 
-  // Per-thread buffers for the contact sums, sized for the discs (no allocation once sized).
+  // One accumulator per thread (the virial, the deepest contact, a coincident pair), and the
+  // index that gathers the pair forces onto the discs (rebuilt with the list).
   void prepare_team() {
-    buffers_.resize(std::size_t(threads_));
-    accumulators_.clear();
-    for (auto& b : buffers_) {
-      b.f.resize(p_.size());
-      if constexpr (rotating) b.torque.resize(p_.size());
-      accumulators_.push_back(Accumulator{b.f.data(), torque_ptr(b.torque), p_.size()});
-    }
+    accumulators_.assign(std::size_t(threads_), Accumulator{});
+    prepare_gather();
+  }
+  void prepare_gather() {
+    if (gather_.valid) return;
+    gather_.build(pairs_, p_.size());
+    if constexpr (rotating) pair_ft_.resize(pairs_.size());
   }
 
-  // Run by every thread of a team: thread t sums the t-th contiguous block of the pair list
-  // into its buffers; then the discs' forces are the buffers added in thread order.
+  // Run by every thread of a team. Thread t evaluates the t-th contiguous block of the pair
+  // list, storing each pair's force (and tangential force) with its entry and summing the
+  // virial; after a barrier each thread gathers, for its own static block of discs, the
+  // forces of the entries that name the disc (as i, then as j, in list order). The discs'
+  // forces are thus the same sums in the same order for any thread count, and no thread
+  // writes what another reads in the same phase (no per-thread force buffers to clear and add:
+  // with the discs in spatial order, a thread's pairs and discs stay in its own cache).
+  // The gather loop has no closing barrier: the stepper's correction that follows uses the
+  // same static blocks (GDEM_FOR_EACH_DISC) and reads only the discs this thread wrote.
   void forces_in_team(double step, const Mat2& h, const Mat2& l, bool advance) {
     const auto nt = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
     const std::size_t n_pairs = pairs_.size();
-    Accumulator& acc = accumulators_[t];
-    acc.clear();
     pack_records();  // shared out, with a barrier: every thread then reads all records
-    contacts(n_pairs * t / nt, n_pairs * (t + 1) / nt, step, h, l, advance, acc);
+    contacts<false>(n_pairs * t / nt, n_pairs * (t + 1) / nt, step, h, l, advance,
+                    accumulators_[t]);
     GDEM_PRAGMA(omp barrier)
-    GDEM_FOR_EACH_DISC
+    const Vec2* pf = pair_force_.data();
+    GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < p_.size(); ++i) {
-      Vec2 f = accumulators_[0].f[i];
-      for (std::size_t u = 1; u < nt; ++u) f += accumulators_[u].f[i];
-      p_.f[i] = f;
-      if constexpr (rotating) {
-        double m = accumulators_[0].torque[i];
-        for (std::size_t u = 1; u < nt; ++u) m += accumulators_[u].torque[i];
-        p_.angular.torque[i] = m;
+      Vec2 f = Vec2::Zero();
+      [[maybe_unused]] double ft = 0.0;
+      for (std::uint32_t k = gather_.first_i[i]; k < gather_.first_i[i + 1]; ++k) {
+        f += pf[k];
+        if constexpr (rotating) ft += pair_ft_[k];
       }
+      for (std::uint32_t e = gather_.first_j[i]; e < gather_.first_j[i + 1]; ++e) {
+        const std::uint32_t k = gather_.by_j[e];
+        f -= pf[k];
+        if constexpr (rotating) ft += pair_ft_[k];
+      }
+      p_.f[i] = f;
+      if constexpr (rotating) p_.angular.torque[i] = p_.radius[i] * ft;
     }
   }
+
+  // Which list entries name each disc: as i, entries [first_i[d], first_i[d + 1]) (the list
+  // is sorted by i); as j, entries by_j[first_j[d] .. first_j[d + 1]), in list order.
+  struct PairGather {
+    std::vector<std::uint32_t> first_i, first_j, by_j;
+    bool valid = false;  ///< false after every change of the list
+    void build(const PairList& list, std::size_t n) {
+      first_i.assign(n + 1, 0);
+      first_j.assign(n + 1, 0);
+      for (std::size_t k = 0; k < list.size(); ++k) {
+        ++first_i[list.i[k] + 1];
+        ++first_j[list.j[k] + 1];
+      }
+      for (std::size_t d = 0; d < n; ++d) {
+        first_i[d + 1] += first_i[d];
+        first_j[d + 1] += first_j[d];
+      }
+      by_j.resize(list.size());
+      std::vector<std::uint32_t> next(first_j.begin(), first_j.end() - 1);
+      for (std::size_t k = 0; k < list.size(); ++k) by_j[next[list.j[k]]++] = std::uint32_t(k);
+      valid = true;
+    }
+  };
 
   // After a team's contacts: the virial and the deepest contact, in thread order.
   void finish_forces() {
@@ -441,15 +480,15 @@ class Simulation {
     deepest_ = deepest;
   }
 
-  // Where one thread's contacts go: forces, torques (rotating scenes), virial, deepest
-  // contact, and a coincident pair if one was met (thrown after the loop, outside threads).
-  // It points into storage it does not own (the discs' arrays or a thread's buffers), so a
-  // Simulation stays copyable; the pointers are set afresh before every use.
+  // Where one kernel call's contacts go: forces and torques (rotating scenes) when it
+  // scatters them onto the discs itself (one thread), virial, deepest contact, and a
+  // coincident pair if one was met (thrown after the loop, outside threads). It points into
+  // the discs' arrays, so a Simulation stays copyable; the pointers are set before every use.
   using TorquePtr = std::conditional_t<rotating, double*, detail::NoStorage>;
   struct Accumulator {
-    Vec2* f;
-    [[no_unique_address]] TorquePtr torque;
-    std::size_t n;
+    Vec2* f = nullptr;
+    [[no_unique_address]] TorquePtr torque{};
+    std::size_t n = 0;
     Mat2 virial = Mat2::Zero();
     DeepestContact deepest{};
     bool coincident = false;
@@ -459,33 +498,24 @@ class Simulation {
       if constexpr (rotating) std::fill(torque, torque + n, 0.0);
     }
   };
-  template <class Torques>
-  static TorquePtr torque_ptr([[maybe_unused]] Torques& t) {
-    if constexpr (rotating)
-      return t.data();
-    else
-      return {};
-  }
   TorquePtr disc_torques() {
     if constexpr (rotating)
       return p_.angular.torque.data();
     else
       return {};
   }
-  struct ThreadBuffer {
-    std::vector<Vec2> f;
-    std::conditional_t<rotating, std::vector<double>, detail::NoStorage> torque;
-  };
 
   // The contacts of pairs [k0, k1) of the list, summed into `acc`: the advancing kernel (the
   // springs take the step's slip and separated pairs lose their history) or the re-evaluating
-  // one (history read, never written).
+  // one (history read, never written). Scatter: the forces and torques are added onto the
+  // discs (acc.f, acc.torque) as they are evaluated; otherwise only stored with the entries.
+  template <bool Scatter>
   void contacts(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
                 bool advance, Accumulator& acc) {
     if (advance)
-      contact_kernel<true>(k0, k1, step, h, l, acc);
+      contact_kernel<true, Scatter>(k0, k1, step, h, l, acc);
     else
-      contact_kernel<false>(k0, k1, step, h, l, acc);
+      contact_kernel<false, Scatter>(k0, k1, step, h, l, acc);
   }
 
   // The contact kernel. Entries go through the law in groups of simd::width (one contact
@@ -575,7 +605,7 @@ class Simulation {
   // zero distance or not finite (no normal exists).
   template <class T>
   struct LaneOut {
-    T fx, fy, rx, ry, torque_i, torque_j, overlap, smaller_radius, undefined;
+    T fx, fy, rx, ry, ft, torque_i, torque_j, overlap, smaller_radius, undefined;
   };
 
   // Disc data of lanes k, k+1, ...: base[idx[k + l] * stride + c].
@@ -705,11 +735,12 @@ class Simulation {
     const ContactForceOf<T> c = w.law.evaluate(kin, hk);
     if constexpr (stores_history && Advance) store_history<T>(w.hist, k, live, hk);
     const T fn = select(live, c.fn, zero);
-    LaneOut<T> o{-fn * nx, -fn * ny, rx, ry, zero, zero, zero, zero, zero};
+    LaneOut<T> o{-fn * nx, -fn * ny, rx, ry, zero, zero, zero, zero, zero, zero};
     if constexpr (rotating) {
       const T ft = select(live, c.ft, zero);
       o.fx += ft * tx;
       o.fy += ft * ty;
+      o.ft = ft;
       o.torque_i = ri * ft;
       o.torque_j = rj * ft;
     }
@@ -725,10 +756,10 @@ class Simulation {
     T vxx{}, vxy{}, vyx{}, vyy{}, undefined{};
   };
 
-  // Entries k, k+1, ...: evaluated, stored with their entries, scattered onto the discs.
-  // The pair forces go to the list as a block (interleaved x, y); the scatter then reads each
-  // entry's force back as one 2-vector, onto disc i and, opposite, disc j.
-  template <class T, bool Advance>
+  // Entries k, k+1, ...: evaluated, stored with their entries, scattered onto the discs
+  // (Scatter). The pair forces go to the list as a block (interleaved x, y); the scatter then
+  // reads each entry's force back as one 2-vector, onto disc i and, opposite, disc j.
+  template <class T, bool Advance, bool Scatter>
   [[gnu::always_inline]] inline void take_lanes(const KernelView& w, std::size_t k, double* pf,
                                                 Accumulator& acc, KernelSums<T>& sums,
                                                 DeepestContact& deepest) {
@@ -737,6 +768,7 @@ class Simulation {
     if constexpr (!simd::is_vector<T>) {
       if (o.smaller_radius == 0.0) {  // one contact at a time: the pair is apart, no force
         pair_force_[k].setZero();
+        if constexpr (rotating && !Scatter) pair_ft_[k] = 0.0;
         sums.undefined += o.undefined;
         return;
       }
@@ -755,6 +787,7 @@ class Simulation {
     if constexpr (rotating) {
       simd::store(o.torque_i, torque_i);
       simd::store(o.torque_j, torque_j);
+      if constexpr (!Scatter) simd::store(o.ft, pair_ft_.data() + k);
     }
     for (std::size_t l = 0; l < n; ++l) {
       const std::uint32_t i = w.pi[k + l], j = w.pj[k + l];
@@ -767,18 +800,20 @@ class Simulation {
         fl = Vec2(simd::lane(o.fx, l), simd::lane(o.fy, l));
         pair_force_[k + l] = fl;
       }
-      acc.f[i] += fl;
-      acc.f[j] -= fl;
-      if constexpr (rotating) {
-        acc.torque[i] += torque_i[l];
-        acc.torque[j] += torque_j[l];
+      if constexpr (Scatter) {
+        acc.f[i] += fl;
+        acc.f[j] -= fl;
+        if constexpr (rotating) {
+          acc.torque[i] += torque_i[l];
+          acc.torque[j] += torque_j[l];
+        }
       }
       // the deepest contact, overlap / smaller radius (divided only for a new deepest)
       if (overlap[l] > deepest.ratio * r_min[l]) deepest = {overlap[l] / r_min[l], i, j};
     }
   }
 
-  template <bool Advance>
+  template <bool Advance, bool Scatter>
   void contact_kernel(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
                       Accumulator& acc) {
     KernelView w{law_,
@@ -816,8 +851,8 @@ class Simulation {
     std::size_t k = k0;
     if constexpr (vectorised)
       for (; k + lanes <= k1; k += lanes)
-        take_lanes<Lanes, Advance>(w, k, pf, acc, vector_sums, deepest);
-    for (; k < k1; ++k) take_lanes<double, Advance>(w, k, pf, acc, tail_sums, deepest);
+        take_lanes<Lanes, Advance, Scatter>(w, k, pf, acc, vector_sums, deepest);
+    for (; k < k1; ++k) take_lanes<double, Advance, Scatter>(w, k, pf, acc, tail_sums, deepest);
     acc.virial << simd::sum(vector_sums.vxx) + tail_sums.vxx,
         simd::sum(vector_sums.vxy) + tail_sums.vxy, simd::sum(vector_sums.vyx) + tail_sums.vyx,
         simd::sum(vector_sums.vyy) + tail_sums.vyy;
@@ -867,8 +902,10 @@ class Simulation {
   std::vector<Vec2> pair_force_;
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   int threads_ = 1;
-  std::vector<ThreadBuffer> buffers_;  ///< per-thread force sums (threads_ > 1)
-  std::vector<Accumulator> accumulators_;
+  std::vector<Accumulator> accumulators_;  ///< per thread (threads_ > 1)
+  /// threads_ > 1: each entry's tangential force (rotating scenes), the gather's index
+  std::conditional_t<rotating, std::vector<double>, detail::NoStorage> pair_ft_;
+  PairGather gather_;
   Mat2 contact_virial_ = Mat2::Zero();
   DeepestContact deepest_;
   double dt_;

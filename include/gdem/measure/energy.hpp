@@ -19,18 +19,20 @@ double kinetic_energy(const Particles<R>& p) {
   return e;
 }
 
-/// Kinetic energy without the spin of discs that touch nothing: with no tangential damping
-/// a free disc keeps its spin forever, so an equilibrium test must leave it out.
-/// `in_contact[i]` is non-zero if disc i has at least one contact.
+/// Kinetic energy of the discs that touch something (`in_contact[i]` non-zero if disc i has
+/// at least one contact), what an equilibrium test needs: a disc that touches nothing neither
+/// loads the contact network nor is loaded by it. With no tangential damping its spin never
+/// decays, and a rattler in flight across its cage is slowed only by its next, soft,
+/// collision (in the trade sweep's 64-disc miniature one such disc held a compression for a
+/// million steps after everything else had settled).
 template <bool R>
-double kinetic_energy_without_free_spin(const Particles<R>& p,
-                                        const std::vector<char>& in_contact) {
+double kinetic_energy_of_touching(const Particles<R>& p, const std::vector<char>& in_contact) {
   double e = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) e += 0.5 * p.mass[i] * p.v[i].squaredNorm();
-  if constexpr (R)
-    for (std::size_t i = 0; i < p.size(); ++i)
-      if (in_contact[i])
-        e += 0.5 * p.angular.omega[i] * p.angular.omega[i] / p.angular.inv_inertia[i];
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!in_contact[i]) continue;
+    e += 0.5 * p.mass[i] * p.v[i].squaredNorm();
+    if constexpr (R) e += 0.5 * p.angular.omega[i] * p.angular.omega[i] / p.angular.inv_inertia[i];
+  }
   return e;
 }
 

@@ -17,10 +17,10 @@ namespace gdem::prep {
 ///  - every stress-controlled component is within `stress_tolerance` of its target,
 ///    relative to the largest target component: |sigma_ab - sigma_ext_ab| <= tol max|sigma_ext|;
 ///  - the unbalanced-force ratio is below `unbalanced_force`;
-///  - the kinetic energy, without the spin of discs that touch nothing (it never decays
-///    without tangential damping), is below `kinetic_energy` N sigma0 d^2 (d the mean
-///    diameter, sigma0 = max|sigma_ext|): per disc, a velocity of order 1e-4 sqrt(sigma0/rho)
-///    for the default.
+///  - the kinetic energy of the discs in contact (measure::kinetic_energy_of_touching: a
+///    free spin never decays, a rattler in flight is stopped late) is below `kinetic_energy` N
+///    sigma0 d^2 (d the mean diameter, sigma0 = max|sigma_ext|): per disc, a velocity of order 1e-4
+///    sqrt(sigma0/rho) for the default.
 /// Runs that exceed `max_steps` stop and report that equilibrium was not reached.
 struct EquilibriumRule {
   double stress_tolerance = 1e-4;
@@ -35,7 +35,7 @@ struct EquilibriumStatus {
   std::size_t steps = 0;      ///< steps taken in this stage
   double stress_error = 0.0;  ///< max |sigma_ab - sigma_ext_ab| / sigma0 over controlled components
   double unbalanced = 0.0;    ///< unbalanced-force ratio
-  double kinetic = 0.0;       ///< E_k (without free spin) / (N sigma0 d^2)
+  double kinetic = 0.0;       ///< E_k of the discs in contact / (N sigma0 d^2)
   double pressure = 0.0;      ///< (sigma_xx + sigma_yy) / 2
   double void_ratio = 0.0;
   std::size_t passed = 0;  ///< consecutive checks that met the rule
@@ -57,7 +57,7 @@ EquilibriumStatus equilibrium_status(const Sim& sim) {
   st.unbalanced = measure::unbalanced_force_ratio(sim);
   const auto& p = sim.particles();
   const double d = measure::mean_diameter(p.radius);
-  st.kinetic = measure::kinetic_energy_without_free_spin(p, measure::touching(sim)) /
+  st.kinetic = measure::kinetic_energy_of_touching(p, measure::touching(sim)) /
                (double(p.size()) * sigma0 * d * d);
   st.pressure = 0.5 * (sigma(0, 0) + sigma(1, 1));
   st.void_ratio = measure::void_ratio(p.radius, sim.cell().area());

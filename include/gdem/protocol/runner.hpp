@@ -96,6 +96,10 @@ class Runner {
     for (std::size_t k = first; k < p_.stages.size(); ++k) {
       const auto& stage = p_.stages[k];
       index_ = k;
+      // Discs near in space near in memory (cache locality, and a team of threads shares only
+      // its blocks' edges); a state already in this order keeps it (so a resumed stage starts
+      // from the same numbering).
+      st_ = renumbered(st_, spatial_order(st_));
       last_good_ = st_;
       last_good_step_ = 0;
       wall_before_ = 0.0;

@@ -3,7 +3,9 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -72,6 +74,66 @@ void capture(const Sim& sim, State& st) {
       if (sim.history()[k].u != 0.0)
         st.springs.push_back({pairs.i[k], pairs.j[k], sim.history()[k].u});
   }
+}
+
+/// The discs of `st` renumbered: disc k of the result is disc perm[k] of `st`; the springs
+/// follow their discs (each pair named low index first, sorted again by (i, j)).
+inline State renumbered(const State& st, const std::vector<std::uint32_t>& perm) {
+  const std::size_t n = st.size();
+  if (perm.size() != n) throw std::invalid_argument("renumbered: one index per disc");
+  std::vector<std::uint32_t> to(n, std::uint32_t(n));
+  for (std::size_t k = 0; k < n; ++k) {
+    if (perm[k] >= n || to[perm[k]] != n)
+      throw std::invalid_argument("renumbered: not a permutation");
+    to[perm[k]] = std::uint32_t(k);
+  }
+  State t = st;
+  for (std::size_t k = 0; k < n; ++k) {
+    t.radius[k] = st.radius[perm[k]];
+    t.s[k] = st.s[perm[k]];
+    t.v[k] = st.v[perm[k]];
+    t.omega[k] = st.omega[perm[k]];
+  }
+  for (auto& sp : t.springs) {
+    const std::uint32_t a = to[sp.i], b = to[sp.j];
+    sp.i = std::min(a, b);
+    sp.j = std::max(a, b);
+  }
+  std::sort(t.springs.begin(), t.springs.end(), [](const Spring& a, const Spring& b) {
+    return a.i < b.i || (a.i == b.i && a.j < b.j);
+  });
+  return t;
+}
+
+/// The order that puts discs near in space near in memory: rows of cells about one mean
+/// diameter high, each row's cells along x (alternate rows reversed, so the path through
+/// the cell is continuous), discs in a cell in their present order. The contact kernel then
+/// finds a disc's neighbours in cache, and a team of threads (static blocks of discs and of
+/// the pair list) shares only the discs at its blocks' edges. Idempotent: a sorted state
+/// sorts to itself.
+inline std::vector<std::uint32_t> spatial_order(const State& st) {
+  const std::size_t n = st.size();
+  std::vector<std::uint32_t> perm(n);
+  for (std::size_t k = 0; k < n; ++k) perm[k] = std::uint32_t(k);
+  if (n == 0) return perm;
+  double mean_r = 0.0;
+  for (double r : st.radius) mean_r += r;
+  const double d = 2.0 * mean_r / double(n);
+  // the cell's height and width across (|h e_y| component, area / height)
+  const double height = std::abs(st.h(1, 1)), width = std::abs(st.h.determinant()) / height;
+  const auto rows = std::max<long>(1, std::min<long>(long(height / d), 1L << 20)),
+             cols = std::max<long>(1, std::min<long>(long(width / d), 1L << 20));
+  std::vector<long> key(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2 u(wrap_unit(st.s[i].x()), wrap_unit(st.s[i].y()));
+    if (!u.allFinite()) continue;  // (refused elsewhere; here only kept from undefined casts)
+    const long r = std::min(rows - 1, long(u.y() * double(rows)));
+    const long c = std::min(cols - 1, long(u.x() * double(cols)));
+    key[i] = r * cols + (r % 2 ? cols - 1 - c : c);
+  }
+  std::stable_sort(perm.begin(), perm.end(),
+                   [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
+  return perm;
 }
 
 /// Gives a freshly built simulation the springs of `st` (no-op for laws without them).
