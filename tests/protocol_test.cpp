@@ -230,6 +230,61 @@ BOOST_AUTO_TEST_CASE(switching_configuration_carries_the_state_exactly) {
   (void)a2;
 }
 
+BOOST_AUTO_TEST_CASE(spatial_order_renumbers_discs_and_springs_together) {
+  // A frictional sample with springs (random disc order) put in spatial order: disc k of the
+  // sorted state feels the force disc perm[k] felt (same springs, other sum order); list
+  // neighbours are near in memory; sorting the sorted state changes nothing.
+  auto p = test::random_discs<true>(400, 0.2, 0.3, 5, 0.5);
+  const double side = test::side_for_void_ratio(p, 0.3);
+  using A =
+      Simulation<contact::LinearFrictional, integrate::Gear3, cell::Controlled, search::VerletList>;
+  auto build = [&](const protocol::State& st) {
+    A a(contact::LinearFrictional{}, cell::Controlled(st.h, cell::Control::isotropic(1.0, 10.0)),
+        search::VerletList(0.05), protocol::to_particles<true>(st), 1e-5);
+    protocol::load_springs(a, st);
+    return a;
+  };
+  A a(contact::LinearFrictional{},
+      cell::Controlled(test::square(side), cell::Control::isotropic(1.0, 10.0)),
+      search::VerletList(0.05), std::move(p), 1e-5);
+  a.run(300);
+  protocol::State st;
+  st.radius = a.particles().radius;
+  st.s.resize(st.radius.size());
+  st.v.resize(st.radius.size());
+  st.omega.resize(st.radius.size());
+  protocol::capture(a, st);
+  BOOST_TEST_REQUIRE(st.springs.size() > 100u);
+  const auto perm = protocol::spatial_order(st);
+  const auto sorted = protocol::renumbered(st, perm);
+  BOOST_TEST(sorted.springs.size() == st.springs.size());
+  const A before = build(st), after = build(sorted);
+  double worst = 0.0, scale = 0.0;
+  for (std::size_t k = 0; k < st.size(); ++k) {
+    BOOST_TEST_REQUIRE(sorted.radius[k] == st.radius[perm[k]]);
+    worst = std::max(worst, (after.particles().f[k] - before.particles().f[perm[k]]).norm());
+    worst = std::max(worst, std::abs(after.particles().angular.torque[k] -
+                                     before.particles().angular.torque[perm[k]]));
+    scale = std::max(scale, before.particles().f[perm[k]].norm());
+  }
+  BOOST_TEST(scale > 0.1);
+  BOOST_TEST(worst < 1e-12 * scale);
+  auto spread = [](const auto& pairs) {
+    double s = 0.0;
+    for (std::size_t k = 0; k < pairs.size(); ++k) s += double(pairs.j[k] - pairs.i[k]);
+    return s / double(pairs.size());
+  };
+  BOOST_TEST_MESSAGE("mean j - i of the list: " << spread(before.pairs()) << " -> "
+                                                << spread(after.pairs()));
+  BOOST_TEST(spread(after.pairs()) < 0.25 * spread(before.pairs()));
+  const auto again = protocol::spatial_order(sorted);
+  for (std::size_t k = 0; k < again.size(); ++k) BOOST_TEST_REQUIRE(again[k] == k);
+  BOOST_CHECK_THROW(protocol::renumbered(st, {0, 1}), std::invalid_argument);
+  auto twice = perm;
+  twice[1] = twice[0];
+  BOOST_CHECK_THROW(protocol::renumbered(st, twice), std::invalid_argument);
+}
+
 BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
   const auto out = std::filesystem::temp_directory_path() / "gdem-protocol-test";
   std::filesystem::remove_all(out);
