@@ -101,7 +101,7 @@ class Simulation {
   }
 
   void step() {
-    if (threads_ > 1) return step_in_team();
+    if (threads_ > 1) return run_in_team(1);
     Step::predict(p_, step_data_, dt_, cell_.h_inv());
     if constexpr (Cell::deforming) {
       if (const int k = cell_.predict(dt_); k != 0) {
@@ -118,6 +118,7 @@ class Simulation {
   }
 
   void run(std::size_t n) {
+    if (threads_ > 1) return run_in_team(n);
     for (std::size_t k = 0; k < n; ++k) step();
   }
 
@@ -234,10 +235,13 @@ class Simulation {
   }
   double time() const { return time_; }
 
-  /// Threads per step (OpenMP builds, `-fopenmp`; 1 otherwise): the steppers' per-disc loops
-  /// and the contact loop split in fixed blocks (step_in_team). The trajectory depends on the
-  /// count, never on timing: each thread sums a fixed block of the pair list and the blocks
-  /// are added in order.
+  /// Threads per step (OpenMP builds, `-fopenmp`; 1 otherwise): the steppers' per-disc loops,
+  /// the rebuild test and the contact loop split in fixed blocks (run_in_team). The trajectory
+  /// never depends on timing: each thread evaluates a fixed block of the pair list, each disc's
+  /// force is gathered from its entries in list order (the same for any team size) and the
+  /// virial's blocks are added in order (the cell's trajectory depends on the count). Put the
+  /// discs in spatial order (protocol::spatial_order) first: a team shares only the discs at
+  /// the edges of its blocks then.
   void set_threads(int n) {
     if (n < 1) throw std::invalid_argument("simulation: threads must be at least 1");
     if (n > 1 && !parallel::available)
@@ -273,7 +277,9 @@ class Simulation {
 
  private:
   void refresh_neighbours() {
-    if (!search_.needs_rebuild(p_.s, cell_.h())) return;
+    if (search_.needs_rebuild(p_.s, cell_.h())) rebuild_neighbours();
+  }
+  void rebuild_neighbours() {
     for (auto& s : p_.s) s = Vec2(wrap_unit(s.x()), wrap_unit(s.y()));
     search_.build(p_.s, p_.radius, cell_.h(), new_pairs_);
     if constexpr (stores_history) {
@@ -364,43 +370,61 @@ class Simulation {
     finish_forces();
   }
 
-  // One step with a team of threads: the steppers' per-disc loops are shared out in static
-  // blocks (GDEM_FOR_EACH_DISC), the cell and the neighbour search run on one thread, the
-  // contacts as in compute_forces. Exceptions are carried out of the team and rethrown.
-  void step_in_team() {
+  // n steps with one team of threads: the steppers' per-disc loops are shared out in static
+  // blocks (GDEM_FOR_EACH_DISC), and so is the search's rebuild test (VerletList's
+  // displacement check is an orphaned `omp for` reduction, every thread gets the result);
+  // the cell and a rebuild run on one thread, the contacts as in compute_forces. The team
+  // lives for all n steps (no fork and join per step). Exceptions are carried out of the
+  // team and rethrown; the threads leave the loop together (the flag is read after barriers).
+  void run_in_team(std::size_t n) {
     prepare_team();
     std::exception_ptr error;
-    GDEM_PRAGMA(omp parallel num_threads(threads_)) {
+    GDEM_PRAGMA(omp parallel num_threads(threads_))
+    for (std::size_t k = 0; k < n; ++k) {
       Step::predict(p_, step_data_, dt_, cell_.h_inv());
-      GDEM_PRAGMA(omp single)
-      try {
-        if constexpr (Cell::deforming) {
-          if (const int k = cell_.predict(dt_); k != 0) {
-            for (auto& s : p_.s) s.x() += k * s.y();
+      if constexpr (Cell::deforming) {
+        GDEM_PRAGMA(omp single)
+        try {
+          if (const int m = cell_.predict(dt_); m != 0) {
+            for (auto& s : p_.s) s.x() += m * s.y();
             search_.invalidate();
           }
+        } catch (...) {
+          error = std::current_exception();
         }
-        refresh_neighbours();
-        prepare_gather();
+        if (error) break;
+      }
+      if (search_.needs_rebuild(p_.s, cell_.h())) {  // the same answer on every thread
+        GDEM_PRAGMA(omp single)
+        try {
+          rebuild_neighbours();
+          prepare_gather();
+        } catch (...) {
+          error = std::current_exception();
+        }
+        if (error) break;
+      }
+      forces_in_team(dt_, cell_.h(), cell_.velocity_gradient(), true);
+      Step::correct(p_, step_data_, dt_, cell_.h_inv());
+      GDEM_PRAGMA(omp single)
+      try {
+        finish_forces();
+        if constexpr (Cell::deforming) cell_.correct(stress(), dt_);
+        time_ += dt_;
+        ++steps_;
       } catch (...) {
         error = std::current_exception();
       }
-      if (!error) {  // read by every thread after the single's barrier: all take one branch
-        forces_in_team(dt_, cell_.h(), cell_.velocity_gradient(), true);
-        Step::correct(p_, step_data_, dt_, cell_.h_inv());
-      }
+      if (error) break;
     }
     if (error) std::rethrow_exception(error);
-    finish_forces();
-    if constexpr (Cell::deforming) cell_.correct(stress(), dt_);
-    time_ += dt_;
-    ++steps_;
   }
 
   // One accumulator per thread (the virial, the deepest contact, a coincident pair), and the
   // index that gathers the pair forces onto the discs (rebuilt with the list).
   void prepare_team() {
     accumulators_.assign(std::size_t(threads_), Accumulator{});
+    if constexpr (requires { search_.prepare_team(threads_); }) search_.prepare_team(threads_);
     prepare_gather();
   }
   void prepare_gather() {

@@ -45,11 +45,9 @@ struct SymplecticEuler {
   template <bool R>
   static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&) {
     GDEM_FOR_EACH_DISC
-    for (std::size_t i = 0; i < p.size(); ++i) p.v[i] += (dt * p.inv_mass[i]) * p.f[i];
-    if constexpr (R) {
-      auto& a = p.angular;
-      GDEM_FOR_EACH_DISC
-      for (std::size_t i = 0; i < p.size(); ++i) a.omega[i] += dt * a.inv_inertia[i] * a.torque[i];
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      p.v[i] += (dt * p.inv_mass[i]) * p.f[i];
+      if constexpr (R) p.angular.omega[i] += dt * p.angular.inv_inertia[i] * p.angular.torque[i];
     }
   }
 };

@@ -49,11 +49,9 @@ struct VelocityVerlet {
   template <bool R>
   static void kick(Particles<R>& p, double tau) {
     GDEM_FOR_EACH_DISC
-    for (std::size_t i = 0; i < p.size(); ++i) p.v[i] += (tau * p.inv_mass[i]) * p.f[i];
-    if constexpr (R) {
-      auto& a = p.angular;
-      GDEM_FOR_EACH_DISC
-      for (std::size_t i = 0; i < p.size(); ++i) a.omega[i] += tau * a.inv_inertia[i] * a.torque[i];
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      p.v[i] += (tau * p.inv_mass[i]) * p.f[i];
+      if constexpr (R) p.angular.omega[i] += tau * p.angular.inv_inertia[i] * p.angular.torque[i];
     }
   }
 };

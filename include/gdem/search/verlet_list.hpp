@@ -7,6 +7,7 @@
 
 #include "gdem/concepts.hpp"
 #include "gdem/core/pair_list.hpp"
+#include "gdem/core/parallel.hpp"
 #include "gdem/search/cell_list.hpp"
 
 namespace gdem::search {
@@ -40,12 +41,28 @@ class VerletList {
     ar("builds", builds_);
   }
 
+  /// Told the size of a team of threads before it starts (Simulation::set_threads > 1).
+  void prepare_team(int threads) { partial_.assign(std::size_t(threads), 0.0); }
+
+  /// In a team prepared for (prepare_team) every thread calls this: the displacement check
+  /// is shared out in static blocks, each thread's largest displacement goes to its slot,
+  /// and after a barrier every thread takes the same maximum. Outside a team it runs whole.
   bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
     if (!valid_ || s.size() != s_build_.size()) return true;
     const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
+    auto moved2 = [&](std::size_t i) { return (h * (s[i] - s_build_[i])).squaredNorm(); };
     double d2 = 0.0;
-    for (std::size_t i = 0; i < s.size(); ++i)
-      d2 = std::max(d2, (h * (s[i] - s_build_[i])).squaredNorm());
+    const auto team = std::size_t(parallel::team_size());
+    if (team > 1 && partial_.size() >= team) {
+      GDEM_FOR_EACH_DISC_NOWAIT
+      for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, moved2(i));
+      partial_[std::size_t(parallel::team_rank())] = d2;
+      GDEM_PRAGMA(omp barrier)
+      d2 = *std::max_element(partial_.begin(), partial_.begin() + std::ptrdiff_t(team));
+      GDEM_PRAGMA(omp barrier)  // every slot read before a later call writes it
+    } else {
+      for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, moved2(i));
+    }
     return 2.0 * std::sqrt(d2) + stretch * (2.0 * r_max_ + skin()) >= skin();
   }
 
@@ -66,6 +83,7 @@ class VerletList {
   double r_max_ = 0.0;
   bool valid_ = false;
   std::size_t builds_ = 0;
+  mutable std::vector<double> partial_;  ///< one slot per thread of a team
 };
 
 static_assert(NeighbourSearch<VerletList>, "search::VerletList must satisfy gdem::NeighbourSearch");
