@@ -117,4 +117,21 @@ BOOST_AUTO_TEST_CASE(coincident_discs_are_refused_by_the_vector_path) {
     BOOST_TEST_MESSAGE(e.what());
     BOOST_TEST(std::string(e.what()).find("discs 13 and 20") != std::string::npos);
   }
+#ifdef _OPENMP
+  // The same in a team of threads, met in the middle of run(n): the team stops together and
+  // the step's caller gets the error.
+  list.back().r = Vec2(5.0, 8.0);
+  Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Fixed, search::VerletList>
+      team(frictional(), cell::Fixed(h), search::VerletList(0.1), discs<true>(h, list), 1e-4);
+  team.set_threads(2);
+  team.run(3);
+  team.particles().s[20] = team.particles().s[13];  // (no restart: the list is rebuilt in run)
+  try {
+    team.run(10);
+    BOOST_FAIL("coincident discs were accepted by a team");
+  } catch (const std::runtime_error& e) {
+    BOOST_TEST(std::string(e.what()).find("discs 13 and 20") != std::string::npos);
+    BOOST_TEST(team.steps() == 3u);
+  }
+#endif
 }

@@ -405,19 +405,31 @@ class Simulation {
         if (error) break;
       }
       forces_in_team(dt_, cell_.h(), cell_.velocity_gradient(), true);
+      if (coincident_in_team()) break;  // (thrown by finish_forces below)
       Step::correct(p_, step_data_, dt_, cell_.h_inv());
-      GDEM_PRAGMA(omp single)
-      try {
-        finish_forces();
-        if constexpr (Cell::deforming) cell_.correct(stress(), dt_);
-        time_ += dt_;
-        ++steps_;
-      } catch (...) {
-        error = std::current_exception();
+      if constexpr (Cell::deforming) {
+        GDEM_PRAGMA(omp single)
+        try {
+          finish_forces();
+          cell_.correct(stress(), dt_);
+          time_ += dt_;
+          ++steps_;
+        } catch (...) {
+          error = std::current_exception();
+        }
+        if (error) break;
+      } else {
+        // nothing the team reads next: no barrier (the next step's contacts, which write the
+        // accumulators again, come after the stepper's barrier)
+        GDEM_PRAGMA(omp single nowait) {
+          finish_forces();  // (no coincident pair: it does not throw)
+          time_ += dt_;
+          ++steps_;
+        }
       }
-      if (error) break;
     }
     if (error) std::rethrow_exception(error);
+    if (coincident_in_team()) finish_forces();
   }
 
   // One accumulator per thread (the virial, the deepest contact, a coincident pair), and the
@@ -490,6 +502,14 @@ class Simulation {
       valid = true;
     }
   };
+
+  // Whether a thread of the team met a pair with no normal (read by all after the contacts'
+  // barrier: every thread gets the same answer).
+  bool coincident_in_team() const {
+    for (const auto& a : accumulators_)
+      if (a.coincident) return true;
+    return false;
+  }
 
   // After a team's contacts: the virial and the deepest contact, in thread order.
   void finish_forces() {
