@@ -24,7 +24,7 @@ using namespace gdem;
 namespace {
 
 struct Options {
-  std::string state, dump, order = "file";
+  std::string state, dump, order = "sorted";
   int tile = 1;
   std::string law = "frictional", integrator = "velocity_verlet", search = "verlet", cell = "fixed";
   long steps = 2000;
@@ -35,7 +35,7 @@ struct Options {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(
       stderr,
-      "%s\nusage: gdem-bench --state FILE [--tile K] [--order file|shuffled|sorted]\n"
+      "%s\nusage: gdem-bench --state FILE [--tile K] [--order sorted|file|shuffled]\n"
       "  [--law frictional|frictionless]\n"
       "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
       "  [--cell fixed|shear] [--steps S] [--threads 1] [--mu MU] [--kappa K] [--zeta Z]\n"
@@ -44,9 +44,9 @@ struct Options {
       "discs, the same packing) and prints {particle_steps_per_second, steps, wall_seconds,\n"
       "contacts, peak_rss_mb, ...}. --dump FILE first writes, from a separate run, the forces\n"
       "and torques after step 1 and the positions after step 100 (JSON, for comparisons).\n"
-      "--order: the discs in the file's (tiled) order, shuffled at random (a long-mixed\n"
-      "sample), or in spatial order (rows of cells one diameter high, as the protocol runner "
-      "sorts).\n",
+      "--order: the discs in spatial order (the default: rows of cells one diameter high, as\n"
+      "the protocol runner sorts them at every stage), in the file's (tiled) order, or\n"
+      "shuffled at random (a long-mixed sample).\n",
       why.c_str());
   std::exit(2);
 }

@@ -26,7 +26,9 @@
 5. Times them, alternating, R times each, frictional and frictionless: LAMMPS, gdem's
    portable build (build/) and gdem built for this CPU (build-native/, -march=native; not
    with --portable-only), and prints medians and the speed ratios (gdem / LAMMPS, each run
-   against the LAMMPS run just before it); --json FILE keeps every number.
+   against the LAMMPS run just before it); --json FILE keeps every number. gdem's discs are
+   in spatial order, as its protocol runner puts them at every stage (LAMMPS sorts its atoms
+   spatially every 1000 steps by default); the agreement check keeps the file's order.
 6. Within gdem (the native build), against frictional velocity Verlet in a fixed cell, in the
    same alternating way: Gear 3, simple shear at constant sigma_n and I = 5e-4,
    frictionless, two threads.
@@ -204,8 +206,8 @@ def main():
     d_mean = 2 * statistics.mean(radius.values())
     ok = True
     for name, (_, binary) in builds.items():  # each build's kernel against LAMMPS
-        gdem_bench(binary, data, common + ["--zeta", "0", "--steps", "1", "--dump",
-                                           dump + ".gdem"])
+        gdem_bench(binary, data, common + ["--zeta", "0", "--steps", "1", "--order", "file",
+                                           "--dump", dump + ".gdem"])  # disc k is atom k+1
         mine = json.load(open(dump + ".gdem"))
         # A disc's net force nearly cancels in a packing at rest: its error is measured
         # against the forces it carries (sum of |contact force|, at least the mean contact
