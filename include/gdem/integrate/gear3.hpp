@@ -91,10 +91,13 @@ struct Gear3 {
       p.s[i] += h_inv * dr;
       p.v[i] += dt * d.a[i] + h2 * d.b[i];
       d.a[i] += dt * d.b[i];
-      if constexpr (R) {
-        auto& an = p.angular;
-        auto& g = d.angular;
-        an.dr[i] = dr;
+      if constexpr (R) p.angular.dr[i] = dr;
+    }
+    if constexpr (R) {
+      auto& an = p.angular;
+      auto& g = d.angular;
+      GDEM_FOR_EACH_DISC
+      for (std::size_t i = 0; i < p.size(); ++i) {
         // The rotation over the step, from the same Taylor series as the displacement.
         an.dtheta[i] = dt * an.omega[i] + h2 * g.alpha[i] + h3 * g.beta[i];
         an.omega[i] += dt * g.alpha[i] + h2 * g.beta[i];
@@ -116,13 +119,16 @@ struct Gear3 {
       p.v[i] += kv * da;
       d.a[i] += c2 * da;
       d.b[i] += kb * da;
-      if constexpr (R) {
-        auto& an = p.angular;
-        auto& g = d.angular;
-        const double dw = an.inv_inertia[i] * an.torque[i] - g.alpha[i];
-        an.omega[i] += kv * dw;
-        g.alpha[i] += c2 * dw;
-        g.beta[i] += kb * dw;
+    }
+    if constexpr (R) {
+      auto& an = p.angular;
+      auto& g = d.angular;
+      GDEM_FOR_EACH_DISC
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const double da = an.inv_inertia[i] * an.torque[i] - g.alpha[i];
+        an.omega[i] += kv * da;
+        g.alpha[i] += c2 * da;
+        g.beta[i] += kb * da;
       }
     }
   }
