@@ -97,7 +97,9 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
       io::JsonObject::fail(d.path(), "radius, s, v and omega must have the same length (" +
                                          std::to_string(n) + " radii)");
   for (std::size_t i = 0; i < n; ++i) {
-    const std::string k = "[" + std::to_string(i) + "]";
+    std::string k = "[";  // (not "[" + ...: g++ 12 warns falsely, -Wrestrict)
+    k += std::to_string(i);
+    k += "]";
     const double ri = detail::finite(r[i], d.path_of("radius") + k);
     if (!(ri > 0.0))
       io::JsonObject::fail(d.path_of("radius") + k, "radius must be positive, got " + r[i].dump());
