@@ -189,19 +189,17 @@ BOOST_AUTO_TEST_CASE(bad_state_files_are_errors_naming_their_path) {
   BOOST_CHECK_THROW(protocol::state_from_json(doc, "$"), io::InputError);
 }
 
-BOOST_AUTO_TEST_CASE(switching_configuration_carries_the_state_exactly) {
-  // A frictional assembly in a controlled cell is captured, then rebuilt as a fresh
-  // simulation of another configuration (a fixed cell) from the state: same springs,
-  // hence the same forces to the last bit.
-  auto p = test::random_discs<true>(200, 0.2, 0.3, 9, 0.5);
+namespace {
+using Compressing =
+    Simulation<contact::LinearFrictional, integrate::Gear3, cell::Controlled, search::VerletList>;
+
+// n random discs, 300 steps of a frictional compression (springs build up), captured.
+protocol::State compressed_frictional(std::size_t n, unsigned seed) {
+  auto p = test::random_discs<true>(n, 0.2, 0.3, seed, 0.5);
   const double side = test::side_for_void_ratio(p, 0.3);
-  using A =
-      Simulation<contact::LinearFrictional, integrate::Gear3, cell::Controlled, search::VerletList>;
-  using B =
-      Simulation<contact::LinearFrictional, integrate::Gear3, cell::Fixed, search::VerletList>;
-  A a(contact::LinearFrictional{},
-      cell::Controlled(test::square(side), cell::Control::isotropic(1.0, 10.0)),
-      search::VerletList(0.05), std::move(p), 1e-5);
+  Compressing a(contact::LinearFrictional{},
+                cell::Controlled(test::square(side), cell::Control::isotropic(1.0, 10.0)),
+                search::VerletList(0.05), std::move(p), 1e-5);
   a.run(300);
   protocol::State st;
   st.radius = a.particles().radius;
@@ -209,6 +207,18 @@ BOOST_AUTO_TEST_CASE(switching_configuration_carries_the_state_exactly) {
   st.v.resize(st.radius.size());
   st.omega.resize(st.radius.size());
   protocol::capture(a, st);
+  return st;
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(switching_configuration_carries_the_state_exactly) {
+  // A frictional assembly in a controlled cell is captured, then rebuilt as a fresh
+  // simulation of another configuration (a fixed cell) from the state: same springs,
+  // hence the same forces to the last bit.
+  using A = Compressing;
+  using B =
+      Simulation<contact::LinearFrictional, integrate::Gear3, cell::Fixed, search::VerletList>;
+  const protocol::State st = compressed_frictional(200, 9);
   BOOST_TEST(st.springs.size() > 50u);
   const auto st2 = protocol::state_from_json(json::parse(protocol::to_json(st).dump()), "$");
   B b(contact::LinearFrictional{}, cell::Fixed(st2.h), search::VerletList(0.05),
@@ -234,26 +244,14 @@ BOOST_AUTO_TEST_CASE(spatial_order_renumbers_discs_and_springs_together) {
   // A frictional sample with springs (random disc order) put in spatial order: disc k of the
   // sorted state feels the force disc perm[k] felt (same springs, other sum order); list
   // neighbours are near in memory; sorting the sorted state changes nothing.
-  auto p = test::random_discs<true>(400, 0.2, 0.3, 5, 0.5);
-  const double side = test::side_for_void_ratio(p, 0.3);
-  using A =
-      Simulation<contact::LinearFrictional, integrate::Gear3, cell::Controlled, search::VerletList>;
+  using A = Compressing;
   auto build = [&](const protocol::State& st) {
     A a(contact::LinearFrictional{}, cell::Controlled(st.h, cell::Control::isotropic(1.0, 10.0)),
         search::VerletList(0.05), protocol::to_particles<true>(st), 1e-5);
     protocol::load_springs(a, st);
     return a;
   };
-  A a(contact::LinearFrictional{},
-      cell::Controlled(test::square(side), cell::Control::isotropic(1.0, 10.0)),
-      search::VerletList(0.05), std::move(p), 1e-5);
-  a.run(300);
-  protocol::State st;
-  st.radius = a.particles().radius;
-  st.s.resize(st.radius.size());
-  st.v.resize(st.radius.size());
-  st.omega.resize(st.radius.size());
-  protocol::capture(a, st);
+  const protocol::State st = compressed_frictional(400, 5);
   BOOST_TEST_REQUIRE(st.springs.size() > 100u);
   const auto perm = protocol::spatial_order(st);
   const auto sorted = protocol::renumbered(st, perm);
