@@ -483,7 +483,7 @@ class Simulation {
   // Which list entries name each disc: as i, entries [first_i[d], first_i[d + 1]) (the list
   // is sorted by i); as j, entries by_j[first_j[d] .. first_j[d + 1]), in list order.
   struct PairGather {
-    std::vector<std::uint32_t> first_i, first_j, by_j;
+    std::vector<std::uint32_t> first_i, first_j, by_j, next;  // (next: build's cursor)
     bool valid = false;  ///< false after every change of the list
     void build(const PairList& list, std::size_t n) {
       first_i.assign(n + 1, 0);
@@ -497,7 +497,7 @@ class Simulation {
         first_j[d + 1] += first_j[d];
       }
       by_j.resize(list.size());
-      std::vector<std::uint32_t> next(first_j.begin(), first_j.end() - 1);
+      next.assign(first_j.begin(), first_j.end() - 1);
       for (std::size_t k = 0; k < list.size(); ++k) by_j[next[list.j[k]]++] = std::uint32_t(k);
       valid = true;
     }
