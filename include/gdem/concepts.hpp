@@ -130,6 +130,11 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
 /// |                                 | R_i + R_j + skin (positions already wrapped)         |
 /// | `s.invalidate()`                | forces a rebuild (after a remap or a stage change)   |
 /// | `s.skin()`                      | the extra range kept in the list (0: exact)          |
+///
+/// With a team of threads (Simulation::set_threads) every thread calls `needs_rebuild` at
+/// once and must get the same answer (it is const: read-only, or share its work as
+/// VerletList does, told the team's size by an optional `s.prepare_team(threads)`); `build`
+/// runs on one thread.
 template <class S>
 concept NeighbourSearch = requires(S& s, const S& cs, const std::vector<Vec2>& pos,
                                    const std::vector<double>& radius, const Mat2& h,
