@@ -121,8 +121,9 @@ inline std::vector<std::uint32_t> spatial_order(const State& st) {
   const double d = 2.0 * mean_r / double(n);
   // the cell's height and width across (|h e_y| component, area / height)
   const double height = std::abs(st.h(1, 1)), width = std::abs(st.h.determinant()) / height;
-  const auto rows = std::max<long>(1, std::min<long>(long(height / d), 1L << 20)),
-             cols = std::max<long>(1, std::min<long>(long(width / d), 1L << 20));
+  // (clamped before the cast: a degenerate cell or zero radii give one row, not overflow)
+  auto count = [](double x) { return x >= 1.0 ? long(std::min(x, 1048576.0)) : 1L; };
+  const long rows = count(height / d), cols = count(width / d);
   std::vector<long> key(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     const Vec2 u(wrap_unit(st.s[i].x()), wrap_unit(st.s[i].y()));
