@@ -102,9 +102,10 @@ BOOST_AUTO_TEST_CASE(damaged_state_is_refused_with_its_path) {
 
 BOOST_AUTO_TEST_CASE(threaded_runs_repeat_bit_for_bit_and_agree_with_one_thread) {
   // Threads (OpenMP builds): the same thread count gives the same trajectory, bit for bit,
-  // whatever the timing. A team gathers each disc's force from its list entries in list
-  // order, so any team size gives the same forces; one thread (which scatters as it goes)
-  // differs only in the order of the sums.
+  // whatever the timing. Each disc's force is gathered from its list entries in list order,
+  // and every entry is evaluated in the same lane group whatever the team, so one thread and
+  // any team size give the same forces. (The cell's stress control sees the virial summed in
+  // thread order: the trajectories of different team sizes part later.)
   using Step = integrate::VelocityVerlet;
   auto serial = sheared_sample<Step>();
   BOOST_CHECK_THROW(serial.set_threads(0), std::invalid_argument);
@@ -119,15 +120,10 @@ BOOST_AUTO_TEST_CASE(threaded_runs_repeat_bit_for_bit_and_agree_with_one_thread)
   c.run(1);
   for (std::size_t i = 0; i < a.particles().size(); ++i) {
     BOOST_TEST_REQUIRE((a.particles().f[i] == c.particles().f[i]));
+    BOOST_TEST_REQUIRE((a.particles().f[i] == serial.particles().f[i]));
     BOOST_TEST_REQUIRE(a.particles().angular.torque[i] == c.particles().angular.torque[i]);
+    BOOST_TEST_REQUIRE(a.particles().angular.torque[i] == serial.particles().angular.torque[i]);
   }
-  double worst = 0.0;
-  for (std::size_t i = 0; i < a.particles().size(); ++i) {
-    const double scale = 1.0 + serial.particles().f[i].norm();
-    worst = std::max(worst, (a.particles().f[i] - serial.particles().f[i]).norm() / scale);
-  }
-  BOOST_TEST_MESSAGE("2 threads against 1, step 1: forces differ by " << worst);
-  BOOST_TEST(worst < 1e-12);
   for (int round = 0; round < 3; ++round) {
     a.run(1000);
     b.run(1000);

@@ -344,29 +344,19 @@ class Simulation {
 
   // Contact forces at the current positions in cell h. `step` is the time the springs
   // advance by (the step dt, or 0 to re-evaluate the current state: then no history is
-  // written, not even erased); the affine part of the slip is step L r.
-  //
-  // With several threads (set_threads), thread t takes the t-th contiguous block of the pair
-  // list and sums its forces, torques and virial into its own buffers; the buffers are then
-  // added in thread order. The result depends on the thread count (the order of the sums)
-  // and on nothing else: the same count gives the same trajectory, bit for bit.
+  // written, not even erased); the affine part of the slip is step L r. One thread or a
+  // team (set_threads), the same two phases (forces_in_team): the pairs' forces, then each
+  // disc's sum of them, in list order.
   void compute_forces(double step, const Mat2& h) {
-    const std::size_t n_pairs = pairs_.size();
     const Mat2 l = cell_.velocity_gradient();
     const bool advance = step != 0.0;
-    if (threads_ == 1) {
-      Accumulator acc{p_.f.data(), disc_torques(), p_.size()};
-      acc.clear();
-      pack_records();
-      contacts<true>(0, n_pairs, step, h, l, advance, acc);
-      if (acc.coincident) throw_coincident(acc.ci, acc.cj);
-      contact_virial_ = acc.virial;
-      deepest_ = acc.deepest;
-      return;
-    }
     prepare_team();
-    GDEM_PRAGMA(omp parallel num_threads(threads_))
-    forces_in_team(step, h, l, advance);
+    if (threads_ == 1) {
+      forces_in_team(step, h, l, advance);  // the calling thread is a team of one
+    } else {
+      GDEM_PRAGMA(omp parallel num_threads(threads_))
+      forces_in_team(step, h, l, advance);
+    }
     finish_forces();
   }
 
@@ -432,10 +422,10 @@ class Simulation {
     if (coincident_in_team()) finish_forces();
   }
 
-  // One accumulator per thread (the virial, the deepest contact, a coincident pair), and the
+  // One set of sums per thread (the virial, the deepest contact, a coincident pair), and the
   // index that gathers the pair forces onto the discs (rebuilt with the list).
   void prepare_team() {
-    accumulators_.assign(std::size_t(threads_), Accumulator{});
+    sums_.assign(std::size_t(threads_), ContactSums{});
     if constexpr (requires { search_.prepare_team(threads_); }) search_.prepare_team(threads_);
     prepare_gather();
   }
@@ -445,11 +435,12 @@ class Simulation {
     if constexpr (rotating) pair_ft_.resize(pairs_.size());
   }
 
-  // Run by every thread of a team. Thread t evaluates the t-th contiguous block of the pair
-  // list, storing each pair's force (and tangential force) with its entry and summing the
-  // virial; after a barrier each thread gathers, for its own static block of discs, the
-  // forces of the entries that name the disc (as i, then as j, in list order). The discs'
-  // forces are thus the same sums in the same order for any thread count, and no thread
+  // Run by every thread of a team (or by the one thread alone, outside a parallel region:
+  // the work-sharing loops then run whole and the barrier binds to nothing). Thread t evaluates the
+  // t-th contiguous block of the pair list, storing each pair's force (and tangential force) with
+  // its entry and summing the virial; after a barrier each thread gathers, for its own static block
+  // of discs, the forces of the entries that name the disc (as i, then as j, in list order). The
+  // discs' forces are thus the same sums in the same order for any thread count, and no thread
   // writes what another reads in the same phase (no per-thread force buffers to clear and add:
   // with the discs in spatial order, a thread's pairs and discs stay in its own cache).
   // The gather loop has no closing barrier: the stepper's correction that follows uses the
@@ -458,8 +449,13 @@ class Simulation {
     const auto nt = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
     const std::size_t n_pairs = pairs_.size();
     pack_records();  // shared out, with a barrier: every thread then reads all records
-    contacts<false>(n_pairs * t / nt, n_pairs * (t + 1) / nt, step, h, l, advance,
-                    accumulators_[t]);
+    // (blocks start at multiples of the lane count: every entry is then evaluated in the
+    // same lane group, or the same scalar tail, as by one thread; with AVX-512 a lane's
+    // 1/sqrt is not the scalar one)
+    auto block_start = [&](std::size_t u) {
+      return u == nt ? n_pairs : n_pairs * u / nt / lanes * lanes;
+    };
+    contacts(block_start(t), block_start(t + 1), step, h, l, advance, sums_[t]);
     GDEM_PRAGMA(omp barrier)
     const Vec2* pf = pair_force_.data();
     GDEM_FOR_EACH_DISC_NOWAIT
@@ -506,7 +502,7 @@ class Simulation {
   // Whether a thread of the team met a pair with no normal (read by all after the contacts'
   // barrier: every thread gets the same answer).
   bool coincident_in_team() const {
-    for (const auto& a : accumulators_)
+    for (const auto& a : sums_)
       if (a.coincident) return true;
     return false;
   }
@@ -515,7 +511,7 @@ class Simulation {
   void finish_forces() {
     Mat2 virial = Mat2::Zero();
     DeepestContact deepest;
-    for (const auto& a : accumulators_) {
+    for (const auto& a : sums_) {
       if (a.coincident) throw_coincident(a.ci, a.cj);
       virial += a.virial;
       if (a.deepest.ratio > deepest.ratio) deepest = a.deepest;
@@ -524,42 +520,25 @@ class Simulation {
     deepest_ = deepest;
   }
 
-  // Where one kernel call's contacts go: forces and torques (rotating scenes) when it
-  // scatters them onto the discs itself (one thread), virial, deepest contact, and a
-  // coincident pair if one was met (thrown after the loop, outside threads). It points into
-  // the discs' arrays, so a Simulation stays copyable; the pointers are set before every use.
-  using TorquePtr = std::conditional_t<rotating, double*, detail::NoStorage>;
-  struct Accumulator {
-    Vec2* f = nullptr;
-    [[no_unique_address]] TorquePtr torque{};
-    std::size_t n = 0;
+  // What one kernel call sums besides the pairs' forces: the virial, the deepest contact,
+  // and a coincident pair if one was met (thrown after the loop, outside threads).
+  struct ContactSums {
     Mat2 virial = Mat2::Zero();
     DeepestContact deepest{};
     bool coincident = false;
     std::size_t ci = 0, cj = 0;
-    void clear() {
-      std::fill(f, f + n, Vec2::Zero());
-      if constexpr (rotating) std::fill(torque, torque + n, 0.0);
-    }
   };
-  TorquePtr disc_torques() {
-    if constexpr (rotating)
-      return p_.angular.torque.data();
-    else
-      return {};
-  }
 
-  // The contacts of pairs [k0, k1) of the list, summed into `acc`: the advancing kernel (the
-  // springs take the step's slip and separated pairs lose their history) or the re-evaluating
-  // one (history read, never written). Scatter: the forces and torques are added onto the
-  // discs (acc.f, acc.torque) as they are evaluated; otherwise only stored with the entries.
-  template <bool Scatter>
+  // The contacts of pairs [k0, k1) of the list, each pair's force (and tangential force)
+  // stored with its entry, the rest summed into `acc`: the advancing kernel (the springs take
+  // the step's slip and separated pairs lose their history) or the re-evaluating one (history
+  // read, never written).
   void contacts(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
-                bool advance, Accumulator& acc) {
+                bool advance, ContactSums& acc) {
     if (advance)
-      contact_kernel<true, Scatter>(k0, k1, step, h, l, acc);
+      contact_kernel<true>(k0, k1, step, h, l, acc);
     else
-      contact_kernel<false, Scatter>(k0, k1, step, h, l, acc);
+      contact_kernel<false>(k0, k1, step, h, l, acc);
   }
 
   // The contact kernel. Entries go through the law in groups of simd::width (one contact
@@ -568,10 +547,11 @@ class Simulation {
   // body, `evaluate_lanes`, for both. Every lane of a vector is computed: a lane whose discs
   // do not touch gets harmless kinematics and its result is discarded by selects, so no branch
   // depends on the data (one contact at a time, a pair apart ends early instead). Per group,
-  // the discs' state is gathered (or, with AVX-512, transposed from records), the pair's force is
-  // stored with its entry, the virial is summed per lane (added in lane order at the end:
-  // the same sums in the same order every run), and the forces and torques are scattered
-  // onto the discs one lane at a time (the same disc can occur in several lanes).
+  // the discs' state is gathered (or, with AVX-512, transposed from records), the pairs'
+  // forces are stored with their entries, and the virial is summed per lane (added in lane
+  // order at the end: the same sums in the same order every run). Nothing is written to the
+  // discs: forces_in_team gathers each disc's entries afterwards (a scatter from the lanes,
+  // where the same disc occurs in several, would chain loads and stores to one address).
   static constexpr bool vectorised = VectorisedLaw<Law>;
   using Lanes = std::conditional_t<vectorised, simd::Doubles, double>;
   static constexpr std::size_t lanes = vectorised ? simd::width : 1;
@@ -644,12 +624,12 @@ class Simulation {
     }
     return d;
   }
-  // What a group of lanes gives back: the force on i and the branch vector, the torques on
-  // i and j, the overlap (0 unless touching) and the smaller radius, and 1 for a pair at
-  // zero distance or not finite (no normal exists).
+  // What a group of lanes gives back: the force on i and the branch vector, the tangential
+  // force (the torques are R_i ft and R_j ft), the overlap (0 unless touching) and the
+  // smaller radius, and 1 for a pair at zero distance or not finite (no normal exists).
   template <class T>
   struct LaneOut {
-    T fx, fy, rx, ry, ft, torque_i, torque_j, overlap, smaller_radius, undefined;
+    T fx, fy, rx, ry, ft, overlap, smaller_radius, undefined;
   };
 
   // Disc data of lanes k, k+1, ...: base[idx[k + l] * stride + c].
@@ -779,14 +759,12 @@ class Simulation {
     const ContactForceOf<T> c = w.law.evaluate(kin, hk);
     if constexpr (stores_history && Advance) store_history<T>(w.hist, k, live, hk);
     const T fn = select(live, c.fn, zero);
-    LaneOut<T> o{-fn * nx, -fn * ny, rx, ry, zero, zero, zero, zero, zero, zero};
+    LaneOut<T> o{-fn * nx, -fn * ny, rx, ry, zero, zero, zero, zero};
     if constexpr (rotating) {
       const T ft = select(live, c.ft, zero);
       o.fx += ft * tx;
       o.fy += ft * ty;
       o.ft = ft;
-      o.torque_i = ri * ft;
-      o.torque_j = rj * ft;
     }
     o.overlap = select(live, reach - d, zero);
     o.smaller_radius = simd::min(ri, rj);
@@ -800,19 +778,17 @@ class Simulation {
     T vxx{}, vxy{}, vyx{}, vyy{}, undefined{};
   };
 
-  // Entries k, k+1, ...: evaluated, stored with their entries, scattered onto the discs
-  // (Scatter). The pair forces go to the list as a block (interleaved x, y); the scatter then
-  // reads each entry's force back as one 2-vector, onto disc i and, opposite, disc j.
-  template <class T, bool Advance, bool Scatter>
+  // Entries k, k+1, ...: evaluated, their forces (interleaved x, y) and tangential forces
+  // stored with the entries, the virial and the deepest contact summed.
+  template <class T, bool Advance>
   [[gnu::always_inline]] inline void take_lanes(const KernelView& w, std::size_t k, double* pf,
-                                                Accumulator& acc, KernelSums<T>& sums,
-                                                DeepestContact& deepest) {
+                                                KernelSums<T>& sums, DeepestContact& deepest) {
     constexpr std::size_t n = simd::is_vector<T> ? simd::width : 1;
     const LaneOut<T> o = evaluate_lanes<T, Advance>(w, k);
     if constexpr (!simd::is_vector<T>) {
       if (o.smaller_radius == 0.0) {  // one contact at a time: the pair is apart, no force
         pair_force_[k].setZero();
-        if constexpr (rotating && !Scatter) pair_ft_[k] = 0.0;
+        if constexpr (rotating) pair_ft_[k] = 0.0;
         sums.undefined += o.undefined;
         return;
       }
@@ -822,44 +798,23 @@ class Simulation {
     sums.vyx -= o.fy * o.rx;
     sums.vyy -= o.fy * o.ry;
     sums.undefined += o.undefined;
-    constexpr bool block_store = simd::is_vector<T> && simd::transposes;
-    if constexpr (block_store) simd::store_interleaved8(o.fx, o.fy, pf + 2 * k);
-    alignas(64) double overlap[n], r_min[n];
-    [[maybe_unused]] alignas(64) double torque_i[n], torque_j[n];
-    simd::store(o.overlap, overlap);
-    simd::store(o.smaller_radius, r_min);
-    if constexpr (rotating) {
-      simd::store(o.torque_i, torque_i);
-      simd::store(o.torque_j, torque_j);
-      if constexpr (!Scatter) simd::store(o.ft, pair_ft_.data() + k);
-    }
-    for (std::size_t l = 0; l < n; ++l) {
-      const std::uint32_t i = w.pi[k + l], j = w.pj[k + l];
-      // (read back whole after a block store; otherwise the two lanes are put together here:
-      // a 2-vector load right after two 8-byte stores would stall on store forwarding)
-      Vec2 fl;
-      if constexpr (block_store) {
-        fl = pair_force_[k + l];
-      } else {
-        fl = Vec2(simd::lane(o.fx, l), simd::lane(o.fy, l));
-        pair_force_[k + l] = fl;
-      }
-      if constexpr (Scatter) {
-        acc.f[i] += fl;
-        acc.f[j] -= fl;
-        if constexpr (rotating) {
-          acc.torque[i] += torque_i[l];
-          acc.torque[j] += torque_j[l];
-        }
-      }
-      // the deepest contact, overlap / smaller radius (divided only for a new deepest)
-      if (overlap[l] > deepest.ratio * r_min[l]) deepest = {overlap[l] / r_min[l], i, j};
+    simd::store_interleaved(o.fx, o.fy, pf + 2 * k);
+    if constexpr (rotating) simd::store(o.ft, pair_ft_.data() + k);
+    // the deepest contact, overlap / smaller radius (divided only for a new deepest; the lanes
+    // are looked at one by one only where one of them goes deeper, rarely after a few groups)
+    if (simd::any(o.overlap > deepest.ratio * o.smaller_radius)) {
+      alignas(64) double overlap[n], r_min[n];
+      simd::store(o.overlap, overlap);
+      simd::store(o.smaller_radius, r_min);
+      for (std::size_t l = 0; l < n; ++l)
+        if (overlap[l] > deepest.ratio * r_min[l])
+          deepest = {overlap[l] / r_min[l], w.pi[k + l], w.pj[k + l]};
     }
   }
 
-  template <bool Advance, bool Scatter>
+  template <bool Advance>
   void contact_kernel(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
-                      Accumulator& acc) {
+                      ContactSums& acc) {
     KernelView w{law_,
                  h(0, 0),
                  h(0, 1),
@@ -895,8 +850,8 @@ class Simulation {
     std::size_t k = k0;
     if constexpr (vectorised)
       for (; k + lanes <= k1; k += lanes)
-        take_lanes<Lanes, Advance, Scatter>(w, k, pf, acc, vector_sums, deepest);
-    for (; k < k1; ++k) take_lanes<double, Advance, Scatter>(w, k, pf, acc, tail_sums, deepest);
+        take_lanes<Lanes, Advance>(w, k, pf, vector_sums, deepest);
+    for (; k < k1; ++k) take_lanes<double, Advance>(w, k, pf, tail_sums, deepest);
     acc.virial << simd::sum(vector_sums.vxx) + tail_sums.vxx,
         simd::sum(vector_sums.vxy) + tail_sums.vxy, simd::sum(vector_sums.vyx) + tail_sums.vyx,
         simd::sum(vector_sums.vyy) + tail_sums.vyy;
@@ -946,8 +901,8 @@ class Simulation {
   std::vector<Vec2> pair_force_;
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   int threads_ = 1;
-  std::vector<Accumulator> accumulators_;  ///< per thread (threads_ > 1)
-  /// threads_ > 1: each entry's tangential force (rotating scenes), the gather's index
+  std::vector<ContactSums> sums_;  ///< per thread of the team (one for one thread)
+  /// each entry's tangential force (rotating scenes), and the index that gathers the entries
   std::conditional_t<rotating, std::vector<double>, detail::NoStorage> pair_ft_;
   PairGather gather_;
   Mat2 contact_virial_ = Mat2::Zero();

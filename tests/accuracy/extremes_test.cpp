@@ -114,8 +114,8 @@ BOOST_AUTO_TEST_CASE(simple_shear_to_gamma_5_remaps_without_losing_a_contact_or_
   // A dense frictional sample sheared at constant volume to gamma = 5: the cell is remapped
   // (Lees-Edwards) at gamma = 0.5, 1.5, ... 4.5. Across every step, and those steps above
   // all, no pair that carries a normal force before and after the step may lose its
-  // tangential spring (a spring of 1e-3, ten steps' slip, may not fall to a fifth in one
-  // step), and no deep contact (overlap > 1 % of the smaller radius) may vanish.
+  // tangential spring (a spring below the Coulomb cap may change in one step by no more than
+  // that step's slip), and no deep contact (overlap > 1 % of the smaller radius) may vanish.
   using Sim = Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Controlled,
                          search::VerletList>;
   auto p = test::random_discs<true>(144, 0.4, 0.6, 21);
@@ -131,28 +131,40 @@ BOOST_AUTO_TEST_CASE(simple_shear_to_gamma_5_remaps_without_losing_a_contact_or_
   sim.run(100);  // past the jump of the affine velocity
   struct Pair {
     double u, overlap_ratio;
-    bool loaded;  ///< carries a normal force
+    bool loaded;        ///< carries a normal force
+    bool sliding;       ///< the spring at the Coulomb cap, kT |u| = mu fN
+    double slip_bound;  ///< the most the last step can have slid the contact
   };
+  const double kt = law.params().tangential.kt_over_kn * law.normal_stiffness(),
+               mu = law.friction_coefficient();
   auto contacts = [&] {
     std::map<std::pair<std::uint32_t, std::uint32_t>, Pair> m;
     const auto& pr = sim.pairs();
     const auto& q = sim.particles();
     const Mat2& h = sim.cell().h();
-    std::set<std::pair<std::uint32_t, std::uint32_t>> loaded;
-    sim.for_each_contact([&](std::size_t i, std::size_t j, const Vec2&, const Vec2&) {
-      loaded.insert({std::uint32_t(i), std::uint32_t(j)});
+    std::map<std::pair<std::uint32_t, std::uint32_t>, double> fn;
+    sim.for_each_contact([&](std::size_t i, std::size_t j, const Vec2& r, const Vec2& f) {
+      fn[{std::uint32_t(i), std::uint32_t(j)}] = -f.dot(r.normalized());
     });
     for (std::size_t k = 0; k < pr.size(); ++k) {
       const auto i = pr.i[k], j = pr.j[k];
-      const double d = (h * (q.s[j] - q.s[i] + pr.shift[k])).norm();
-      const double gap = q.radius[i] + q.radius[j] - d;
-      if (gap > 0.0)
-        m[{i, j}] = {sim.history()[k].u, gap / std::min(q.radius[i], q.radius[j]),
-                     loaded.count({i, j}) > 0};
+      const Vec2 r = h * (q.s[j] - q.s[i] + pr.shift[k]);
+      const double gap = q.radius[i] + q.radius[j] - r.norm();
+      if (gap <= 0.0) continue;
+      const auto f = fn.find({i, j});
+      const double u = sim.history()[k].u;
+      // |slip| <= |relative displacement| + R_i |dtheta_i| + R_j |dtheta_j| over the step
+      const Vec2 du =
+          q.angular.dr[j] - q.angular.dr[i] + sim.dt() * sim.cell().velocity_gradient() * r;
+      m[{i, j}] = {u, gap / std::min(q.radius[i], q.radius[j]), f != fn.end(),
+                   f != fn.end() && kt * std::abs(u) >= (1.0 - 1e-9) * mu * f->second,
+                   du.norm() + q.radius[i] * std::abs(q.angular.dtheta[i]) +
+                       q.radius[j] * std::abs(q.angular.dtheta[j])};
     }
     return m;
   };
   int remaps = 0, lost_springs = 0, lost_contacts = 0;
+  double worst_slip_ratio = 0.0;
   std::size_t springs_across_remaps = 0;
   auto before = contacts();
   double hxy = sim.cell().h()(0, 1);
@@ -168,18 +180,25 @@ BOOST_AUTO_TEST_CASE(simple_shear_to_gamma_5_remaps_without_losing_a_contact_or_
         lost_contacts += b.overlap_ratio > 0.01;
         continue;
       }
-      // A spring ten times one step's slip (about gamma_dot d dt = 1e-4) that falls below a
-      // fifth of itself in one step, the contact loaded throughout, was dropped.
-      const double u0 = b.u, u1 = it->second.u;
-      lost_springs +=
-          b.loaded && it->second.loaded && std::abs(u0) > 1e-3 && std::abs(u1) < 0.2 * std::abs(u0);
+      // A spring below the cap after the step, the contact loaded throughout, changes by the
+      // step's slip (the spring's length u, projected on the turning contact frame at
+      // mid-step: a few per cent more than |slip| allows for that). One that changes by more
+      // than that, and by a tenth of itself, was dropped or mixed up with another's.
+      const auto& a = it->second;
+      const double change = std::abs(a.u - b.u);
+      lost_springs += b.loaded && a.loaded && !a.sliding && change > 0.1 * std::abs(b.u) &&
+                      change > 1.05 * a.slip_bound + 1e-12;
+      worst_slip_ratio = std::max(
+          worst_slip_ratio,
+          b.loaded && a.loaded && !a.sliding && a.slip_bound > 0.0 ? change / a.slip_bound : 0.0);
       if (remapped) springs_across_remaps += b.u != 0.0;
     }
     before = std::move(after);
   }
   BOOST_TEST_MESSAGE(remaps << " remaps, " << springs_across_remaps
                             << " springs carried across them, " << sim.steps() << " steps, "
-                            << before.size() << " contacts at the end");
+                            << before.size() << " contacts at the end; largest change of a spring "
+                            << worst_slip_ratio << " of the step's slip bound");
   BOOST_TEST(remaps == 5);
   BOOST_TEST(springs_across_remaps > 5u * 100u);
   BOOST_TEST(lost_springs == 0);

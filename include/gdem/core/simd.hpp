@@ -187,6 +187,22 @@ inline void store(const T& x, double* out) {
     *out = x;
 }
 
+/// x, y lanes written interleaved (x0 y0 x1 y1 ...) to 2 * lanes doubles.
+template <class T>
+inline void store_interleaved(const T& x, const T& y, double* xy) {
+  if constexpr (is_vector<T> && transposes) {
+    store_interleaved8(x, y, xy);
+  } else if constexpr (is_vector<T>) {
+    for (std::size_t l = 0; l < width; ++l) {
+      xy[2 * l] = x[l];
+      xy[2 * l + 1] = y[l];
+    }
+  } else {
+    xy[0] = x;
+    xy[1] = y;
+  }
+}
+
 /// a && b, !a for masks (bool for double, a comparison's result for a vector).
 template <class M>
 inline M both(const M& a, const M& b) {
@@ -194,6 +210,19 @@ inline M both(const M& a, const M& b) {
     return a && b;
   else
     return a & b;
+}
+
+/// Whether any lane of a mask is set (a mask is `bool` for double, a comparison's result
+/// for a vector).
+template <class M>
+inline bool any(const M& m) {
+  if constexpr (std::is_same_v<M, bool>) {
+    return m;
+  } else {
+    bool r = false;
+    for (std::size_t l = 0; l < width; ++l) r |= m[l] != 0;
+    return r;
+  }
 }
 
 /// Lane l of a vector (a double is its own lane 0).
