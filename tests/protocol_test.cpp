@@ -281,6 +281,14 @@ BOOST_AUTO_TEST_CASE(spatial_order_renumbers_discs_and_springs_together) {
   auto twice = perm;
   twice[1] = twice[0];
   BOOST_CHECK_THROW(protocol::renumbered(st, twice), std::invalid_argument);
+  // Degenerate sizes keep the order (one row and one column; no overflow): zero radii (no
+  // mean diameter) and discs far larger than the cell.
+  for (double r : {0.0, 1e6}) {
+    protocol::State odd = st;
+    std::fill(odd.radius.begin(), odd.radius.end(), r);
+    const auto one_cell = protocol::spatial_order(odd);
+    for (std::size_t k = 0; k < one_cell.size(); ++k) BOOST_TEST_REQUIRE(one_cell[k] == k);
+  }
 }
 
 BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {

@@ -3,11 +3,13 @@
 #define BOOST_TEST_MODULE compression
 #include <boost/test/unit_test.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
 #include "gdem/catalogue.hpp"
 #include "gdem/measure/coordination.hpp"
+#include "gdem/measure/energy.hpp"
 #include "gdem/measure/void_ratio.hpp"
 #include "gdem/prep/agitate.hpp"
 #include "gdem/prep/equilibrium.hpp"
@@ -56,6 +58,24 @@ BOOST_AUTO_TEST_CASE(frictional_compression_reaches_and_holds_the_target_stress)
   BOOST_TEST_MESSAGE("Z* = " << c.z_star << ", x0 = " << c.rattler_fraction);
   BOOST_TEST(c.z_star > 3.0);  // frictional packings are hypostatic relative to 4
   BOOST_TEST(c.z_star < 4.0);
+
+  // The rule's kinetic energy counts the discs in contact only: a disc in free flight (disc 0
+  // shrunk to a hundredth of its radius, so it touches nothing) does not hold the compression
+  // back, while the same speed given to a disc in contact breaks the rule.
+  auto& p = sim.particles();
+  p.radius[0] *= 0.01;
+  sim.restart();
+  const auto touching = measure::touching(sim);
+  BOOST_REQUIRE(!touching[0]);
+  const auto other = std::size_t(std::find(touching.begin(), touching.end(), 1) - touching.begin());
+  BOOST_REQUIRE(other < p.size());
+  const double settled = prep::equilibrium_status(sim).kinetic;
+  BOOST_TEST(settled <= prep::EquilibriumRule{}.kinetic_energy);
+  p.v[0] = Vec2(0.01, 0.0);  // (0.01 sqrt(sigma0 / rho): 1.6e-7 N sigma0 d^2 if counted)
+  BOOST_TEST(prep::equilibrium_status(sim).kinetic == settled);
+  p.v[0].setZero();
+  p.v[other] += Vec2(0.01, 0.0);
+  BOOST_TEST(prep::equilibrium_status(sim).kinetic > 10.0 * prep::EquilibriumRule{}.kinetic_energy);
 }
 
 BOOST_AUTO_TEST_CASE(frictionless_compression_ends_isostatic) {

@@ -119,9 +119,10 @@ inline std::vector<std::uint32_t> spatial_order(const State& st) {
   double mean_r = 0.0;
   for (double r : st.radius) mean_r += r;
   const double d = 2.0 * mean_r / double(n);
+  if (!(d > 0.0)) return perm;  // zero radii: no length to sort by, the order is kept
   // the cell's height and width across (|h e_y| component, area / height)
   const double height = std::abs(st.h(1, 1)), width = std::abs(st.h.determinant()) / height;
-  // (clamped before the cast: a degenerate cell or zero radii give one row, not overflow)
+  // (clamped before the cast: a degenerate cell gives one row, a huge one at most 2^20)
   auto count = [](double x) { return x >= 1.0 ? long(std::min(x, 1048576.0)) : 1L; };
   const long rows = count(height / d), cols = count(width / d);
   std::vector<long> key(n, 0);
