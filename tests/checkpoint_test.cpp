@@ -5,6 +5,8 @@
 #define BOOST_TEST_MODULE checkpoint
 #include <boost/test/unit_test.hpp>
 
+#include <vector>
+
 #include "gdem/catalogue.hpp"
 #include "gdem/cell/controlled.hpp"
 #include "gdem/io/archive.hpp"
@@ -98,6 +100,29 @@ BOOST_AUTO_TEST_CASE(damaged_state_is_refused_with_its_path) {
   auto history = save.json();
   history["history"].push_back(0.0);
   expect_error(history, "$.history");
+}
+
+BOOST_AUTO_TEST_CASE(simulations_run_side_by_side_in_the_callers_threads_run_as_alone) {
+  // A caller's own OpenMP loop over independent simulations (a parameter sweep): each
+  // simulation's loops belong to its own team (of one thread here), not to the caller's, so
+  // each run is the run it would be alone. (Were a stepper's loop shared out over the
+  // caller's team, each thread would move half of its own discs.)
+  using Step = integrate::VelocityVerlet;
+  using Sim = decltype(sheared_sample<Step>());
+  std::vector<Sim> side, alone;
+  for (int k = 0; k < 2; ++k) {
+    side.push_back(sheared_sample<Step>());
+    alone.push_back(sheared_sample<Step>());
+  }
+  GDEM_PRAGMA(omp parallel for num_threads(2) schedule(static))
+  for (int k = 0; k < 2; ++k) {
+    for (int n = 0; n < 100; ++n) side[std::size_t(k)].step();
+    side[std::size_t(k)].run(400);
+  }
+  for (int k = 0; k < 2; ++k) {
+    alone[std::size_t(k)].run(500);
+    require_identical(side[std::size_t(k)], alone[std::size_t(k)]);
+  }
 }
 
 BOOST_AUTO_TEST_CASE(threaded_runs_repeat_bit_for_bit_and_agree_with_one_thread) {

@@ -101,7 +101,7 @@ class Simulation {
   }
 
   void step() {
-    if (threads_ > 1) return run_in_team(1);
+    if (in_team()) return run_in_team(1);
     Step::predict(p_, step_data_, dt_, cell_.h_inv());
     if constexpr (Cell::deforming) {
       if (const int k = cell_.predict(dt_); k != 0) {
@@ -118,7 +118,7 @@ class Simulation {
   }
 
   void run(std::size_t n) {
-    if (threads_ > 1) return run_in_team(n);
+    if (in_team()) return run_in_team(n);
     for (std::size_t k = 0; k < n; ++k) step();
   }
 
@@ -351,7 +351,7 @@ class Simulation {
     const Mat2 l = cell_.velocity_gradient();
     const bool advance = step != 0.0;
     prepare_team();
-    if (threads_ == 1) {
+    if (!in_team()) {
       forces_in_team(step, h, l, advance);  // the calling thread is a team of one
     } else {
       GDEM_PRAGMA(omp parallel num_threads(threads_))
@@ -359,6 +359,13 @@ class Simulation {
     }
     finish_forces();
   }
+
+  // Whether the steps go to a team of their own: with several threads, and also with one when
+  // the caller is itself in a parallel region (several simulations side by side in an OpenMP
+  // loop): the work-sharing loops of the steppers and the search would otherwise bind to the
+  // caller's team. (One thread outside any region runs the same loops without a team: a
+  // region of one costs about 10 % here.)
+  bool in_team() const { return threads_ > 1 || parallel::in_parallel(); }
 
   // n steps with one team of threads: the steppers' per-disc loops are shared out in static
   // blocks (GDEM_FOR_EACH_DISC), and so is the search's rebuild test (VerletList's
@@ -435,16 +442,16 @@ class Simulation {
     if constexpr (rotating) pair_ft_.resize(pairs_.size());
   }
 
-  // Run by every thread of a team (or by the one thread alone, outside a parallel region:
-  // the work-sharing loops then run whole and the barrier binds to nothing). Thread t evaluates the
-  // t-th contiguous block of the pair list, storing each pair's force (and tangential force) with
-  // its entry and summing the virial; after a barrier each thread gathers, for its own static block
-  // of discs, the forces of the entries that name the disc (as i, then as j, in list order). The
-  // discs' forces are thus the same sums in the same order for any thread count, and no thread
-  // writes what another reads in the same phase (no per-thread force buffers to clear and add:
-  // with the discs in spatial order, a thread's pairs and discs stay in its own cache).
-  // The gather loop has no closing barrier: the stepper's correction that follows uses the
-  // same static blocks (GDEM_FOR_EACH_DISC) and reads only the discs this thread wrote.
+  // Run by every thread of a team (or by the one thread alone, outside any parallel region:
+  // the work-sharing loops then run whole and the barrier binds to nothing). Thread t
+  // evaluates the t-th contiguous block of the pair list, storing each pair's force (and tangential
+  // force) with its entry and summing the virial; after a barrier each thread gathers, for its own
+  // static block of discs, the forces of the entries that name the disc (as i, then as j, in list
+  // order). The discs' forces are thus the same sums in the same order for any thread count, and no
+  // thread writes what another reads in the same phase (no per-thread force buffers to clear and
+  // add: with the discs in spatial order, a thread's pairs and discs stay in its own cache). The
+  // gather loop has no closing barrier: the stepper's correction that follows uses the same static
+  // blocks (GDEM_FOR_EACH_DISC) and reads only the discs this thread wrote.
   void forces_in_team(double step, const Mat2& h, const Mat2& l, bool advance) {
     const auto nt = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
     const std::size_t n_pairs = pairs_.size();

@@ -30,6 +30,10 @@ inline int team_size() {
 inline int team_rank() {
   return omp_get_thread_num();
 }
+/// Whether the caller runs inside an active parallel region (a team of more than one).
+inline bool in_parallel() {
+  return omp_in_parallel() != 0;
+}
 #else
 inline constexpr bool available = false;
 inline int team_size() {
@@ -37,6 +41,9 @@ inline int team_size() {
 }
 inline int team_rank() {
   return 0;
+}
+inline bool in_parallel() {
+  return false;
 }
 #endif
 
