@@ -225,15 +225,6 @@ inline bool any(const M& m) {
   }
 }
 
-/// Lane l of a vector (a double is its own lane 0).
-template <class T>
-inline double lane(const T& x, [[maybe_unused]] std::size_t l) {
-  if constexpr (is_vector<T>)
-    return x[l];
-  else
-    return x;
-}
-
 /// The sum of the lanes, in lane order (so a reduction is the same from run to run).
 template <class T>
 inline double sum(const T& x) {
