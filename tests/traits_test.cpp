@@ -3,8 +3,11 @@
 #define BOOST_TEST_MODULE traits
 #include <boost/test/unit_test.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <type_traits>
+#include <vector>
 
 #include "gdem/catalogue.hpp"
 #include "gdem/prep/lattice.hpp"
@@ -106,3 +109,83 @@ concept HasSpin = requires(P p) {
 };
 static_assert(!HasSpin<Particles<false>> && HasSpin<Particles<true>>,
               "only rotating particles carry a spin");
+
+// The steppers' per-disc hooks (gdem::Stepper), on which the driver's fused passes rely:
+// predict calls after(i) exactly once, when disc i is moved for good; correct calls
+// before(i) exactly once, before it reads disc i's force or torque. Checked against the
+// same step without hooks, bit for bit.
+namespace {
+template <class S, bool R>
+void check_hooks() {
+  prep::LatticeSpec spec;
+  spec.nx = spec.ny = 5;
+  auto p = prep::square_lattice<R>(spec).particles;
+  const std::size_t n = p.size();
+  std::vector<Vec2> f(n);
+  std::vector<double> torque(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    p.v[i] = Vec2(std::sin(double(i)), std::cos(2.0 * double(i)));
+    f[i] = Vec2(std::cos(5.0 * double(i)), 0.3 * std::sin(double(i)));
+    torque[i] = 0.1 * std::sin(7.0 * double(i));
+    p.f[i] = 0.5 * f[i];
+    if constexpr (R) {
+      p.angular.omega[i] = std::cos(double(i));
+      p.angular.torque[i] = 0.5 * torque[i];
+    }
+  }
+  const double dt = 1e-3;
+  const Mat2 h_inv = (Mat2() << 0.5, 0.1, 0.0, 0.4).finished();
+  typename S::template Data<R> d{};
+  S::initialise(p, d, dt);
+  auto q = p;
+  auto dq = d;
+
+  std::vector<int> calls(n, 0);
+  std::vector<Vec2> s_seen(n), v_seen(n);
+  S::predict(p, d, dt, h_inv, [&](std::size_t i) {
+    ++calls[i];
+    s_seen[i] = p.s[i];
+    v_seen[i] = p.v[i];
+  });
+  S::predict(q, dq, dt, h_inv);
+  for (std::size_t i = 0; i < n; ++i) {
+    BOOST_TEST(calls[i] == 1);
+    BOOST_TEST((s_seen[i] == q.s[i] && v_seen[i] == q.v[i] && p.s[i] == q.s[i]));
+    if constexpr (R)
+      BOOST_TEST((p.angular.omega[i] == q.angular.omega[i] && p.angular.dr[i] == q.angular.dr[i] &&
+                  p.angular.dtheta[i] == q.angular.dtheta[i]));
+  }
+
+  // correct: the hook supplies the new forces (the arrays hold NaN until it does)
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::fill(calls.begin(), calls.end(), 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    p.f[i] = Vec2(nan, nan);
+    q.f[i] = f[i];
+    if constexpr (R) {
+      p.angular.torque[i] = nan;
+      q.angular.torque[i] = torque[i];
+    }
+  }
+  S::correct(p, d, dt, h_inv, [&](std::size_t i) {
+    ++calls[i];
+    p.f[i] = f[i];
+    if constexpr (R) p.angular.torque[i] = torque[i];
+  });
+  S::correct(q, dq, dt, h_inv);
+  for (std::size_t i = 0; i < n; ++i) {
+    BOOST_TEST(calls[i] == 1);
+    BOOST_TEST((p.s[i] == q.s[i] && p.v[i] == q.v[i]));
+    if constexpr (R) BOOST_TEST(p.angular.omega[i] == q.angular.omega[i]);
+  }
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(steppers_call_their_hooks_once_per_disc_where_the_driver_needs_them) {
+  check_hooks<integrate::VelocityVerlet, false>();
+  check_hooks<integrate::VelocityVerlet, true>();
+  check_hooks<integrate::SymplecticEuler, false>();
+  check_hooks<integrate::SymplecticEuler, true>();
+  check_hooks<integrate::Gear3, false>();
+  check_hooks<integrate::Gear3, true>();
+}

@@ -74,26 +74,36 @@ concept VectorisedLaw =
 
 /// A time stepper (integrator) for the discs' fluctuating motion, m dv~/dt = F.
 ///
-/// | expression                    | meaning                                                |
-/// |-------------------------------|--------------------------------------------------------|
-/// | `S::order`                    | global order on smooth problems (tested; see the       |
-/// |                               | convergence test for velocity-dependent forces)        |
-/// | `S::template Data<rot>`       | the stepper's own per-disc arrays (higher derivatives)  |
-/// | `S::initialise(p, d, dt)`     | after the first force evaluation, before the first step |
-/// | `S::predict(p, d, dt, h_inv)` | moves the discs to t + dt (s += h^-1 dr); in a rotating |
-/// |                               | scene also stores dr and dtheta, from which the driver |
-/// |                               | integrates the tangential slip                         |
-/// | `S::correct(p, d, dt, h_inv)` | uses the new forces p.f (and torques) to end the step  |
+/// | expression                       | meaning                                             |
+/// |----------------------------------|-----------------------------------------------------|
+/// | `S::order`                       | global order on smooth problems (tested; see the    |
+/// |                                  | convergence test for velocity-dependent forces)     |
+/// | `S::template Data<rot>`          | the stepper's own per-disc arrays (higher           |
+/// |                                  | derivatives)                                        |
+/// | `S::initialise(p, d, dt)`        | after the first force evaluation, before the first  |
+/// |                                  | step                                                |
+/// | `S::predict(p, d, dt, h_inv, f)` | moves the discs to t + dt (s += h^-1 dr); in a      |
+/// |                                  | rotating scene also stores dr and dtheta, from which |
+/// |                                  | the driver integrates the tangential slip; calls    |
+/// |                                  | f(i) once disc i is moved                           |
+/// | `S::correct(p, d, dt, h_inv, f)` | ends the step with the new forces p.f (and torques): |
+/// |                                  | calls f(i) before it reads disc i's force or torque |
 ///
-/// Rotations are integrated only when `p` is `Particles<true>`. Optional: `S::wants_jerk`
-/// and `S::set_jerk(d, jerk, angular_jerk)` to be started with the jerk (Gear).
+/// The hooks f (default `NoDiscHook`) let the driver fuse its own per-disc work into the
+/// stepper's passes (packing the kernel's records after predict, gathering each disc's contact
+/// forces in correct): one pass over the discs instead of two. In a team of threads
+/// (Simulation::set_threads) the passes are `GDEM_FOR_EACH_DISC_NOWAIT` loops that touch only
+/// disc i's entries in iteration i, and they end without a barrier: the driver places the
+/// barriers where it reads other discs. Rotations are integrated only when `p` is
+/// `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
+/// started with the jerk (Gear).
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {
   { S::order } -> std::convertible_to<int>;
   S::initialise(p, d, dt);
-  S::predict(p, d, dt, h_inv);
-  S::correct(p, d, dt, h_inv);
+  S::predict(p, d, dt, h_inv, NoDiscHook{});
+  S::correct(p, d, dt, h_inv, NoDiscHook{});
 };
 template <class S>
 concept Stepper = StepperFor<S, false> && StepperFor<S, true>;

@@ -100,26 +100,21 @@ class Simulation {
     restart();
   }
 
-  void step() {
-    if (in_team()) return run_in_team(1);
-    Step::predict(p_, step_data_, dt_, cell_.h_inv());
-    if constexpr (Cell::deforming) {
-      if (const int k = cell_.predict(dt_); k != 0) {
-        for (auto& s : p_.s) s.x() += k * s.y();
-        search_.invalidate();
-      }
-    }
-    refresh_neighbours();
-    compute_forces(dt_, cell_.h());
-    Step::correct(p_, step_data_, dt_, cell_.h_inv());
-    if constexpr (Cell::deforming) cell_.correct(stress(), dt_);
-    time_ += dt_;
-    ++steps_;
-  }
+  void step() { run(1); }
 
+  /// n steps (with a team of threads, one team for all n: no fork and join per step).
   void run(std::size_t n) {
-    if (in_team()) return run_in_team(n);
-    for (std::size_t k = 0; k < n; ++k) step();
+    prepare_team();
+    prepare_gather();
+    std::exception_ptr error;
+    if (!in_team()) {
+      steps_in_team(n, error);  // the calling thread is a team of one
+    } else {
+      GDEM_PRAGMA(omp parallel num_threads(threads_))
+      steps_in_team(n, error);
+    }
+    if (error) std::rethrow_exception(error);
+    if (coincident_in_team(team_)) finish_forces(team_);  // (throws)
   }
 
   /// Stress tensor sigma = (1/A) [sum_c f_c (x) l_c + sum_i m_i v~_i (x) v~_i], compression
@@ -236,7 +231,7 @@ class Simulation {
   double time() const { return time_; }
 
   /// Threads per step (OpenMP builds, `-fopenmp`; 1 otherwise): the steppers' per-disc loops,
-  /// the rebuild test and the contact loop split in fixed blocks (run_in_team). The trajectory
+  /// the rebuild test and the contact loop split in fixed blocks (steps_in_team). The trajectory
   /// never depends on timing: each thread evaluates a fixed block of the pair list, each disc's
   /// force is gathered from its entries in list order (the same for any team size) and the
   /// virial's blocks are added in order (the cell's trajectory depends on the count). Put the
@@ -295,7 +290,11 @@ class Simulation {
     }
     pair_force_.assign(pairs_.size(), Vec2::Zero());
     gather_.valid = false;
-    if constexpr (packed_records) records_.resize(p_.size());
+    prepare_gather();
+    if constexpr (packed_records) {
+      records_.resize(p_.size());
+      for (std::size_t i = 0; i < p_.size(); ++i) pack_record(i);  // (positions wrapped)
+    }
   }
 
   // The jerk (and angular jerk) at the current state: a central difference of the forces at
@@ -345,19 +344,20 @@ class Simulation {
   // Contact forces at the current positions in cell h. `step` is the time the springs
   // advance by (the step dt, or 0 to re-evaluate the current state: then no history is
   // written, not even erased); the affine part of the slip is step L r. One thread or a
-  // team (set_threads), the same two phases (forces_in_team): the pairs' forces, then each
-  // disc's sum of them, in list order.
+  // team (set_threads), the same phases (forces_in_team): the records, the pairs' forces,
+  // then each disc's sum of them, in list order.
   void compute_forces(double step, const Mat2& h) {
     const Mat2 l = cell_.velocity_gradient();
     const bool advance = step != 0.0;
     prepare_team();
+    prepare_gather();
     if (!in_team()) {
       forces_in_team(step, h, l, advance);  // the calling thread is a team of one
     } else {
       GDEM_PRAGMA(omp parallel num_threads(threads_))
       forces_in_team(step, h, l, advance);
     }
-    finish_forces();
+    finish_forces(team_);
   }
 
   // Whether the steps go to a team of their own: with several threads, and also with one when
@@ -367,19 +367,25 @@ class Simulation {
   // region of one costs about 10 % here.)
   bool in_team() const { return threads_ > 1 || parallel::in_parallel(); }
 
-  // n steps with one team of threads: the steppers' per-disc loops are shared out in static
-  // blocks (GDEM_FOR_EACH_DISC), and so is the search's rebuild test (VerletList's
-  // displacement check is an orphaned `omp for` reduction, every thread gets the result);
-  // the cell and a rebuild run on one thread, the contacts as in compute_forces. The team
-  // lives for all n steps (no fork and join per step). Exceptions are carried out of the
-  // team and rethrown; the threads leave the loop together (the flag is read after barriers).
-  void run_in_team(std::size_t n) {
-    prepare_team();
-    std::exception_ptr error;
-    GDEM_PRAGMA(omp parallel num_threads(threads_))
+  // n steps, run by every thread of a team (or by the calling thread alone, outside any
+  // parallel region: a work-sharing loop then runs whole, a `single` at once, and a barrier
+  // binds to nothing). The steppers' passes have no closing barrier (gdem::Stepper) and carry
+  // the driver's per-disc work: predict packs each disc's record (pack_record), correct first
+  // gathers each disc's force and torque from the pair list (gather_forces). Each pass reads
+  // and writes only its thread's static block of discs, so a step with a fixed cell has two
+  // barriers: the search's rebuild test (VerletList's displacement check shares out its max)
+  // and the end of the contacts. The cell's updates and a rebuild run on one thread (after a
+  // barrier: they read every disc). Exceptions are carried out of the team and rethrown; the
+  // threads leave the loop together (the flags are read after barriers).
+  void steps_in_team(std::size_t n, std::exception_ptr& error) {
+    const auto team = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
+    if (t == 0) team_ = team;
+    auto pack = [this](std::size_t i) { pack_record(i); };
+    auto gather = [this](std::size_t i) { gather_forces(i); };
     for (std::size_t k = 0; k < n; ++k) {
-      Step::predict(p_, step_data_, dt_, cell_.h_inv());
+      Step::predict(p_, step_data_, dt_, cell_.h_inv(), pack);
       if constexpr (Cell::deforming) {
+        GDEM_PRAGMA(omp barrier)
         GDEM_PRAGMA(omp single)
         try {
           if (const int m = cell_.predict(dt_); m != 0) {
@@ -392,22 +398,25 @@ class Simulation {
         if (error) break;
       }
       if (search_.needs_rebuild(p_.s, cell_.h())) {  // the same answer on every thread
+        GDEM_PRAGMA(omp barrier)                     // (the test need not have waited)
         GDEM_PRAGMA(omp single)
         try {
           rebuild_neighbours();
-          prepare_gather();
         } catch (...) {
           error = std::current_exception();
         }
         if (error) break;
       }
-      forces_in_team(dt_, cell_.h(), cell_.velocity_gradient(), true);
-      if (coincident_in_team()) break;  // (thrown by finish_forces below)
-      Step::correct(p_, step_data_, dt_, cell_.h_inv());
+      contacts(block_start(t, team), block_start(t + 1, team), dt_, cell_.h(),
+               cell_.velocity_gradient(), true, sums_[t]);
+      GDEM_PRAGMA(omp barrier)
+      if (coincident_in_team(team)) break;  // (thrown by run)
+      Step::correct(p_, step_data_, dt_, cell_.h_inv(), gather);
       if constexpr (Cell::deforming) {
+        GDEM_PRAGMA(omp barrier)
         GDEM_PRAGMA(omp single)
         try {
-          finish_forces();
+          finish_forces(team);
           cell_.correct(stress(), dt_);
           time_ += dt_;
           ++steps_;
@@ -417,70 +426,71 @@ class Simulation {
         if (error) break;
       } else {
         // nothing the team reads next: no barrier (the next step's contacts, which write the
-        // accumulators again, come after the stepper's barrier)
+        // sums again, come after the rebuild test's barrier)
         GDEM_PRAGMA(omp single nowait) {
-          finish_forces();  // (no coincident pair: it does not throw)
+          finish_forces(team);  // (no coincident pair: it does not throw)
           time_ += dt_;
           ++steps_;
         }
       }
     }
-    if (error) std::rethrow_exception(error);
-    if (coincident_in_team()) finish_forces();
   }
 
-  // One set of sums per thread (the virial, the deepest contact, a coincident pair), and the
-  // index that gathers the pair forces onto the discs (rebuilt with the list).
+  // One set of sums per thread (the virial, the deepest contact, a coincident pair); each
+  // kernel call resets its own.
   void prepare_team() {
-    sums_.assign(std::size_t(threads_), ContactSums{});
+    if (sums_.size() < std::size_t(threads_)) sums_.resize(std::size_t(threads_));
     if constexpr (requires { search_.prepare_team(threads_); }) search_.prepare_team(threads_);
-    prepare_gather();
   }
+  // The index that gathers the pair forces onto the discs (built with the list; after a
+  // checkpoint is loaded, here).
   void prepare_gather() {
     if (gather_.valid) return;
     gather_.build(pairs_, p_.size());
     if constexpr (rotating) pair_ft_.resize(pairs_.size());
   }
 
-  // Run by every thread of a team (or by the one thread alone, outside any parallel region:
-  // the work-sharing loops then run whole and the barrier binds to nothing). Thread t
-  // evaluates the t-th contiguous block of the pair list, storing each pair's force (and tangential
-  // force) with its entry and summing the virial; after a barrier each thread gathers, for its own
-  // static block of discs, the forces of the entries that name the disc (as i, then as j, in list
-  // order). The discs' forces are thus the same sums in the same order for any thread count, and no
-  // thread writes what another reads in the same phase (no per-thread force buffers to clear and
-  // add: with the discs in spatial order, a thread's pairs and discs stay in its own cache). The
-  // gather loop has no closing barrier: the stepper's correction that follows uses the same static
-  // blocks (GDEM_FOR_EACH_DISC) and reads only the discs this thread wrote.
+  // The u-th of nt blocks of the pair list. Blocks start at multiples of the lane count:
+  // every entry is then evaluated in the same lane group, or the same scalar tail, as by one
+  // thread (with AVX-512 a lane's 1/sqrt is not the scalar one).
+  std::size_t block_start(std::size_t u, std::size_t nt) const {
+    return u == nt ? pairs_.size() : pairs_.size() * u / nt / lanes * lanes;
+  }
+
+  // A force evaluation by every thread of a team (or by the one thread alone). Thread t
+  // evaluates the t-th block of the pair list, storing each pair's force (and tangential
+  // force) with its entry and summing the virial; after a barrier each thread gathers, for
+  // its own static block of discs, the forces of the entries that name the disc (as i, then
+  // as j, in list order). The discs' forces are thus the same sums in the same order for any
+  // thread count, and no thread writes what another reads in the same phase (no per-thread
+  // force buffers to clear and add: with the discs in spatial order, a thread's pairs and
+  // discs stay in its own cache).
   void forces_in_team(double step, const Mat2& h, const Mat2& l, bool advance) {
     const auto nt = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
-    const std::size_t n_pairs = pairs_.size();
+    if (t == 0) team_ = nt;
     pack_records();  // shared out, with a barrier: every thread then reads all records
-    // (blocks start at multiples of the lane count: every entry is then evaluated in the
-    // same lane group, or the same scalar tail, as by one thread; with AVX-512 a lane's
-    // 1/sqrt is not the scalar one)
-    auto block_start = [&](std::size_t u) {
-      return u == nt ? n_pairs : n_pairs * u / nt / lanes * lanes;
-    };
-    contacts(block_start(t), block_start(t + 1), step, h, l, advance, sums_[t]);
+    contacts(block_start(t, nt), block_start(t + 1, nt), step, h, l, advance, sums_[t]);
     GDEM_PRAGMA(omp barrier)
+    GDEM_FOR_EACH_DISC
+    for (std::size_t i = 0; i < p_.size(); ++i) gather_forces(i);
+  }
+
+  // Disc i's force (and torque) from the entries that name it, in list order.
+  void gather_forces(std::size_t i) {
     const Vec2* pf = pair_force_.data();
-    GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < p_.size(); ++i) {
-      Vec2 f = Vec2::Zero();
-      [[maybe_unused]] double ft = 0.0;
-      for (std::uint32_t k = gather_.first_i[i]; k < gather_.first_i[i + 1]; ++k) {
-        f += pf[k];
-        if constexpr (rotating) ft += pair_ft_[k];
-      }
-      for (std::uint32_t e = gather_.first_j[i]; e < gather_.first_j[i + 1]; ++e) {
-        const std::uint32_t k = gather_.by_j[e];
-        f -= pf[k];
-        if constexpr (rotating) ft += pair_ft_[k];
-      }
-      p_.f[i] = f;
-      if constexpr (rotating) p_.angular.torque[i] = p_.radius[i] * ft;
+    Vec2 f = Vec2::Zero();
+    [[maybe_unused]] double ft = 0.0;
+    for (std::uint32_t k = gather_.first_i[i]; k < gather_.first_i[i + 1]; ++k) {
+      f += pf[k];
+      if constexpr (rotating) ft += pair_ft_[k];
     }
+    for (std::uint32_t e = gather_.first_j[i]; e < gather_.first_j[i + 1]; ++e) {
+      const std::uint32_t k = gather_.by_j[e];
+      f -= pf[k];
+      if constexpr (rotating) ft += pair_ft_[k];
+    }
+    p_.f[i] = f;
+    if constexpr (rotating) p_.angular.torque[i] = p_.radius[i] * ft;
   }
 
   // Which list entries name each disc: as i, entries [first_i[d], first_i[d + 1]) (the list
@@ -508,17 +518,18 @@ class Simulation {
 
   // Whether a thread of the team met a pair with no normal (read by all after the contacts'
   // barrier: every thread gets the same answer).
-  bool coincident_in_team() const {
-    for (const auto& a : sums_)
-      if (a.coincident) return true;
+  bool coincident_in_team(std::size_t team) const {
+    for (std::size_t u = 0; u < team; ++u)
+      if (sums_[u].coincident) return true;
     return false;
   }
 
   // After a team's contacts: the virial and the deepest contact, in thread order.
-  void finish_forces() {
+  void finish_forces(std::size_t team) {
     Mat2 virial = Mat2::Zero();
     DeepestContact deepest;
-    for (const auto& a : sums_) {
+    for (std::size_t u = 0; u < team; ++u) {
+      const ContactSums& a = sums_[u];
       if (a.coincident) throw_coincident(a.ci, a.cj);
       virial += a.virial;
       if (a.deepest.ratio > deepest.ratio) deepest = a.deepest;
@@ -570,24 +581,27 @@ class Simulation {
   struct alignas(64) DiscRecord {
     double x[8];
   };
+  void pack_record([[maybe_unused]] std::size_t i) {
+    if constexpr (packed_records) {
+      double* r = records_[i].x;
+      r[0] = p_.s[i].x();
+      r[1] = p_.s[i].y();
+      r[2] = p_.v[i].x();
+      r[3] = p_.v[i].y();
+      r[4] = p_.radius[i];
+      if constexpr (rotating) {
+        r[5] = p_.angular.omega[i];
+        r[6] = p_.angular.dr[i].x();
+        r[7] = p_.angular.dr[i].y();
+      } else {
+        r[5] = r[6] = r[7] = 0.0;
+      }
+    }
+  }
   void pack_records() {
     if constexpr (packed_records) {
       GDEM_FOR_EACH_DISC
-      for (std::size_t i = 0; i < p_.size(); ++i) {
-        double* r = records_[i].x;
-        r[0] = p_.s[i].x();
-        r[1] = p_.s[i].y();
-        r[2] = p_.v[i].x();
-        r[3] = p_.v[i].y();
-        r[4] = p_.radius[i];
-        if constexpr (rotating) {
-          r[5] = p_.angular.omega[i];
-          r[6] = p_.angular.dr[i].x();
-          r[7] = p_.angular.dr[i].y();
-        } else {
-          r[5] = r[6] = r[7] = 0.0;
-        }
-      }
+      for (std::size_t i = 0; i < p_.size(); ++i) pack_record(i);
     }
   }
 
@@ -822,6 +836,7 @@ class Simulation {
   template <bool Advance>
   void contact_kernel(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
                       ContactSums& acc) {
+    acc = ContactSums{};
     KernelView w{law_,
                  h(0, 0),
                  h(0, 1),
@@ -863,7 +878,7 @@ class Simulation {
         simd::sum(vector_sums.vxy) + tail_sums.vxy, simd::sum(vector_sums.vyx) + tail_sums.vyx,
         simd::sum(vector_sums.vyy) + tail_sums.vyy;
     acc.deepest = deepest;
-    if (simd::sum(vector_sums.undefined) + tail_sums.undefined > 0.0 && !acc.coincident) {
+    if (simd::sum(vector_sums.undefined) + tail_sums.undefined > 0.0) {
       for (std::size_t e = k0; e < k1; ++e) {
         const auto i = pairs_.i[e], j = pairs_.j[e];
         const double d2 = (h * (p_.s[j] - p_.s[i] + pairs_.shift[e])).squaredNorm();
@@ -908,7 +923,8 @@ class Simulation {
   std::vector<Vec2> pair_force_;
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   int threads_ = 1;
-  std::vector<ContactSums> sums_;  ///< per thread of the team (one for one thread)
+  std::vector<ContactSums> sums_{1};  ///< per thread of the team (one for one thread)
+  std::size_t team_ = 1;              ///< the size of the last team (set by its thread 0)
   /// each entry's tangential force (rotating scenes), and the index that gathers the entries
   std::conditional_t<rotating, std::vector<double>, detail::NoStorage> pair_ft_;
   PairGather gather_;

@@ -14,9 +14,9 @@
 /// with its barrier at the end): the same block of discs goes to the same thread every time.
 /// Outside a parallel region the loop runs whole on the calling thread.
 #define GDEM_FOR_EACH_DISC GDEM_PRAGMA(omp for schedule(static))
-/// The same without the closing barrier: only where the loop that follows (until the next
-/// barrier) is also a GDEM_FOR_EACH_DISC over the same discs and reads, of what this loop
-/// writes, only its own disc's entries (static blocks of equal loops go to the same threads).
+/// The same without the closing barrier (the steppers' passes): only where what follows, until
+/// the next barrier, reads of what this loop writes only the entries of its own thread's discs
+/// (static blocks of loops over the same discs go to the same threads).
 #define GDEM_FOR_EACH_DISC_NOWAIT GDEM_PRAGMA(omp for schedule(static) nowait)
 
 namespace gdem::parallel {

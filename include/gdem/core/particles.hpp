@@ -77,14 +77,20 @@ struct Particles {
   }
 };
 
+/// The no-op per-disc hook of the steppers' passes (see `gdem::Stepper`).
+struct NoDiscHook {
+  void operator()(std::size_t) const {}
+};
+
 /// The kick and drift of the kick-drift steppers in one pass over the discs:
 ///   v += tau F/m,  w += tau T/I,  s += h^-1 dt v,
 /// and, in a rotating scene, the step's displacement dr = dt v and rotation dtheta = dt w
-/// (the slip of its tangential springs). tau = 0 is a drift alone.
-template <bool R>
-void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv) {
+/// (the slip of its tangential springs). tau = 0 is a drift alone. `after(i)` is called once
+/// disc i is done (the driver's per-disc work fused into the pass); no closing barrier.
+template <bool R, class After = NoDiscHook>
+void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {}) {
   const Mat2 m = h_inv * dt;
-  GDEM_FOR_EACH_DISC
+  GDEM_FOR_EACH_DISC_NOWAIT
   for (std::size_t i = 0; i < p.size(); ++i) {
     const Vec2 v = p.v[i] + (tau * p.inv_mass[i]) * p.f[i];
     p.v[i] = v;
@@ -96,13 +102,14 @@ void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv) {
       a.dr[i] = dt * v;
       a.dtheta[i] = dt * w;
     }
+    after(i);
   }
 }
 
 /// The drift r += v dt alone (symplectic Euler's prediction).
-template <bool R>
-void drift(Particles<R>& p, double dt, const Mat2& h_inv) {
-  kick_drift(p, 0.0, dt, h_inv);
+template <bool R, class After = NoDiscHook>
+void drift(Particles<R>& p, double dt, const Mat2& h_inv, After&& after = {}) {
+  kick_drift(p, 0.0, dt, h_inv, after);
 }
 
 }  // namespace gdem

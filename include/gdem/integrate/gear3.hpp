@@ -82,38 +82,45 @@ struct Gear3 {
     if constexpr (R) d.angular.beta = angular;
   }
 
-  template <bool R>
-  static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv) {
+  template <bool R, class After = NoDiscHook>
+  static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
+                      After&& after = {}) {
     const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
-    GDEM_FOR_EACH_DISC
+    GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < p.size(); ++i) {
       const Vec2 dr = dt * p.v[i] + h2 * d.a[i] + h3 * d.b[i];
       p.s[i] += h_inv * dr;
       p.v[i] += dt * d.a[i] + h2 * d.b[i];
       d.a[i] += dt * d.b[i];
-      if constexpr (R) p.angular.dr[i] = dr;
+      if constexpr (R)
+        p.angular.dr[i] = dr;
+      else
+        after(i);
     }
     if constexpr (R) {
       auto& an = p.angular;
       auto& g = d.angular;
-      GDEM_FOR_EACH_DISC
-      for (std::size_t i = 0; i < p.size(); ++i) {
+      GDEM_FOR_EACH_DISC_NOWAIT  // (the same blocks: disc i's linear part is this thread's)
+          for (std::size_t i = 0; i < p.size(); ++i) {
         // The rotation over the step, from the same Taylor series as the displacement.
         an.dtheta[i] = dt * an.omega[i] + h2 * g.alpha[i] + h3 * g.beta[i];
         an.omega[i] += dt * g.alpha[i] + h2 * g.beta[i];
         g.alpha[i] += dt * g.beta[i];
+        after(i);
       }
     }
   }
 
-  template <bool R>
-  static void correct(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv) {
+  template <bool R, class Before = NoDiscHook>
+  static void correct(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
+                      Before&& before = {}) {
     // With D = (F/m - a_pred) dt^2/2, unscaled: r += c0 D, v += (c1 / dt) D, a += (2 c2 / dt^2) D,
     // b += (6 c3 / dt^3) D.
     const double kr = c0 * 0.5 * dt * dt, kv = c1 * 0.5 * dt, kb = 3.0 * c3 / dt;
     const Mat2 mr = kr * h_inv;
-    GDEM_FOR_EACH_DISC
+    GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < p.size(); ++i) {
+      before(i);  // (disc i's force and torque)
       const Vec2 da = p.inv_mass[i] * p.f[i] - d.a[i];
       p.s[i] += mr * da;
       p.v[i] += kv * da;
@@ -123,7 +130,7 @@ struct Gear3 {
     if constexpr (R) {
       auto& an = p.angular;
       auto& g = d.angular;
-      GDEM_FOR_EACH_DISC
+      GDEM_FOR_EACH_DISC_NOWAIT
       for (std::size_t i = 0; i < p.size(); ++i) {
         const double da = an.inv_inertia[i] * an.torque[i] - g.alpha[i];
         an.omega[i] += kv * da;

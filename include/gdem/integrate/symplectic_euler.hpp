@@ -37,15 +37,16 @@ struct SymplecticEuler {
   template <bool R>
   static void initialise(Particles<R>&, Data<R>&, double) {}
 
-  template <bool R>
-  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv) {
-    drift(p, dt, h_inv);
+  template <bool R, class After = NoDiscHook>
+  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv, After&& after = {}) {
+    drift(p, dt, h_inv, after);
   }
 
-  template <bool R>
-  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&) {
-    GDEM_FOR_EACH_DISC
+  template <bool R, class Before = NoDiscHook>
+  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {}) {
+    GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < p.size(); ++i) {
+      before(i);
       p.v[i] += (dt * p.inv_mass[i]) * p.f[i];
       if constexpr (R) p.angular.omega[i] += dt * p.angular.inv_inertia[i] * p.angular.torque[i];
     }

@@ -35,21 +35,22 @@ struct VelocityVerlet {
   template <bool R>
   static void initialise(Particles<R>&, Data<R>&, double) {}
 
-  template <bool R>
-  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv) {
-    kick_drift(p, 0.5 * dt, dt, h_inv);
+  template <bool R, class After = NoDiscHook>
+  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv, After&& after = {}) {
+    kick_drift(p, 0.5 * dt, dt, h_inv, after);
   }
 
-  template <bool R>
-  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&) {
-    kick(p, 0.5 * dt);
+  template <bool R, class Before = NoDiscHook>
+  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {}) {
+    kick(p, 0.5 * dt, before);
   }
 
  private:
-  template <bool R>
-  static void kick(Particles<R>& p, double tau) {
-    GDEM_FOR_EACH_DISC
+  template <bool R, class Before>
+  static void kick(Particles<R>& p, double tau, Before& before) {
+    GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < p.size(); ++i) {
+      before(i);
       p.v[i] += (tau * p.inv_mass[i]) * p.f[i];
       if constexpr (R) p.angular.omega[i] += tau * p.angular.inv_inertia[i] * p.angular.torque[i];
     }

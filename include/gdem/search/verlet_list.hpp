@@ -42,24 +42,29 @@ class VerletList {
   }
 
   /// Told the size of a team of threads before it starts (Simulation::set_threads > 1).
-  void prepare_team(int threads) { partial_.assign(std::size_t(threads), 0.0); }
+  void prepare_team(int threads) {
+    if (slots_.size() != std::size_t(threads)) slots_.assign(std::size_t(threads), Slot{});
+  }
 
   /// In a team prepared for (prepare_team) every thread calls this: the displacement check
   /// is shared out in static blocks, each thread's largest displacement goes to its slot,
-  /// and after a barrier every thread takes the same maximum. Outside a team it runs whole.
+  /// and after a barrier every thread takes the same maximum (the one barrier of the call:
+  /// each thread's slot has two halves, used by alternate calls, so a call never overwrites
+  /// what a slower thread still reads from the call before). Outside a team it runs whole.
   bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
     if (!valid_ || s.size() != s_build_.size()) return true;
     const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
     auto moved2 = [&](std::size_t i) { return (h * (s[i] - s_build_[i])).squaredNorm(); };
     double d2 = 0.0;
     const auto team = std::size_t(parallel::team_size());
-    if (team > 1 && partial_.size() >= team) {
+    if (team > 1 && slots_.size() >= team) {
       GDEM_FOR_EACH_DISC_NOWAIT
       for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, moved2(i));
-      partial_[std::size_t(parallel::team_rank())] = d2;
+      Slot& mine = slots_[std::size_t(parallel::team_rank())];
+      const unsigned half = mine.calls++ & 1u;  // (every thread of a team makes the same calls)
+      mine.d2[half] = d2;
       GDEM_PRAGMA(omp barrier)
-      d2 = *std::max_element(partial_.begin(), partial_.begin() + std::ptrdiff_t(team));
-      GDEM_PRAGMA(omp barrier)  // every slot read before a later call writes it
+      for (std::size_t u = 0; u < team; ++u) d2 = std::max(d2, slots_[u].d2[half]);
     } else {
       for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, moved2(i));
     }
@@ -83,7 +88,11 @@ class VerletList {
   double r_max_ = 0.0;
   bool valid_ = false;
   std::size_t builds_ = 0;
-  mutable std::vector<double> partial_;  ///< one slot per thread of a team
+  struct alignas(64) Slot {  // (a cache line each: only its thread writes it)
+    double d2[2] = {0.0, 0.0};
+    unsigned calls = 0;
+  };
+  mutable std::vector<Slot> slots_;  ///< one per thread of a team
 };
 
 static_assert(NeighbourSearch<VerletList>, "search::VerletList must satisfy gdem::NeighbourSearch");
