@@ -118,9 +118,12 @@ struct Gear3 {
     // b += (6 c3 / dt^3) D.
     const double kr = c0 * 0.5 * dt * dt, kv = c1 * 0.5 * dt, kb = 3.0 * c3 / dt;
     const Mat2 mr = kr * h_inv;
+    // the hook in a pass of its own: fused into the corrector's loop it cost ~10 % of a Gear
+    // step (same-run A/B, native build)
+    GDEM_FOR_EACH_DISC_NOWAIT
+    for (std::size_t i = 0; i < p.size(); ++i) before(i);
     GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < p.size(); ++i) {
-      before(i);  // (disc i's force and torque)
       const Vec2 da = p.inv_mass[i] * p.f[i] - d.a[i];
       p.s[i] += mr * da;
       p.v[i] += kv * da;
