@@ -41,6 +41,42 @@ void contact_kernel(benchmark::State& state) {
   state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(kin.size()));
 }
 
+/// The same law in the vectorised kernel's form (VectorisedLaw): simd::width contacts per
+/// call, one per lane (8 with AVX-512, 2 with SSE2); ns per contact. The kinematics are the
+/// scalar benchmark's, in lanes.
+template <class Law>
+void contact_kernel_lanes(benchmark::State& state) {
+  static_assert(VectorisedLaw<Law>);
+  using D = simd::Doubles;
+  constexpr std::size_t w = simd::width;
+  const Law law{};
+  const auto kin = sample_kinematics(4096);
+  std::vector<ContactKinematicsOf<D>> lanes(kin.size() / w);
+  for (std::size_t g = 0; g < lanes.size(); ++g) {
+    auto& x = lanes[g];
+    x = {D{}, D{}, D{}, D{}};
+    for (std::size_t l = 0; l < w; ++l) {
+      const auto& k = kin[g * w + l];
+      x.overlap[l] = k.overlap;
+      x.overlap_rate[l] = k.overlap_rate;
+      x.slip_rate[l] = k.slip_rate;
+      x.reduced_mass[l] = k.reduced_mass;
+      x.slip[l] = k.slip;
+      x.sqrt_reduced_mass[l] = k.sqrt_reduced_mass;
+    }
+  }
+  std::vector<HistoryOfT<Law, D>> hist(lanes.size());
+  for (auto _ : state) {
+    D sum{};
+    for (std::size_t g = 0; g < lanes.size(); ++g) {
+      const auto c = law.evaluate(lanes[g], hist[g]);
+      sum += c.fn + c.ft;
+    }
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(kin.size()));
+}
+
 /// A whole step of a dense random assembly (void ratio 0.2, diameters in [0.25, 0.5]) in a
 /// fixed cell, velocity Verlet, Verlet list: ns per contact, integration included.
 template <class Law>
@@ -73,5 +109,7 @@ void dense_step(benchmark::State& state) {
 
 BENCHMARK_TEMPLATE(contact_kernel, contact::LinearFrictionless);
 BENCHMARK_TEMPLATE(contact_kernel, contact::LinearFrictional);
+BENCHMARK_TEMPLATE(contact_kernel_lanes, contact::LinearFrictionless);
+BENCHMARK_TEMPLATE(contact_kernel_lanes, contact::LinearFrictional);
 BENCHMARK_TEMPLATE(dense_step, contact::LinearFrictionless)->Arg(1024)->Arg(5041);
 BENCHMARK_TEMPLATE(dense_step, contact::LinearFrictional)->Arg(1024)->Arg(5041);
