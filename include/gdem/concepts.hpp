@@ -144,7 +144,10 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
 /// With a team of threads (Simulation::set_threads) every thread calls `needs_rebuild` at
 /// once and must get the same answer (it is const: read-only, or share its work as
 /// VerletList does, told the team's size by an optional `s.prepare_team(threads)`); `build`
-/// runs on one thread.
+/// runs on one thread. The driver's only barrier between the stepper's prediction and the
+/// contacts is the one such a shared answer needs: a `needs_rebuild` that returns false must
+/// return after every thread of the team has called it (a true answer is followed by the
+/// driver's own barrier, then the rebuild).
 template <class S>
 concept NeighbourSearch = requires(S& s, const S& cs, const std::vector<Vec2>& pos,
                                    const std::vector<double>& radius, const Mat2& h,

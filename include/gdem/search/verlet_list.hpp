@@ -66,6 +66,10 @@ class VerletList {
       GDEM_PRAGMA(omp barrier)
       for (std::size_t u = 0; u < team; ++u) d2 = std::max(d2, slots_[u].d2[half]);
     } else {
+      // (a team not prepared for: each thread checks every disc, once all have moved them)
+      if (team > 1) {
+        GDEM_PRAGMA(omp barrier)
+      }
       for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, moved2(i));
     }
     return 2.0 * std::sqrt(d2) + stretch * (2.0 * r_max_ + skin()) >= skin();
