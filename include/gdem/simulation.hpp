@@ -923,8 +923,8 @@ class Simulation {
   std::vector<Vec2> pair_force_;
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   int threads_ = 1;
-  std::vector<ContactSums> sums_{1};  ///< per thread of the team (one for one thread)
-  std::size_t team_ = 1;              ///< the size of the last team (set by its thread 0)
+  std::vector<ContactSums> sums_ = std::vector<ContactSums>(1);  ///< per thread of the team
+  std::size_t team_ = 1;  ///< the size of the last team (set by its thread 0)
   /// each entry's tangential force (rotating scenes), and the index that gathers the entries
   std::conditional_t<rotating, std::vector<double>, detail::NoStorage> pair_ft_;
   PairGather gather_;
