@@ -100,8 +100,9 @@ struct Gear3 {
     if constexpr (R) {
       auto& an = p.angular;
       auto& g = d.angular;
-      GDEM_FOR_EACH_DISC_NOWAIT  // (the same blocks: disc i's linear part is this thread's)
-          for (std::size_t i = 0; i < p.size(); ++i) {
+      // (the same static blocks: disc i's linear part above was this thread's)
+      GDEM_FOR_EACH_DISC_NOWAIT
+      for (std::size_t i = 0; i < p.size(); ++i) {
         // The rotation over the step, from the same Taylor series as the displacement.
         an.dtheta[i] = dt * an.omega[i] + h2 * g.alpha[i] + h3 * g.beta[i];
         an.omega[i] += dt * g.alpha[i] + h2 * g.beta[i];
