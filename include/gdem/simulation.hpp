@@ -583,19 +583,12 @@ class Simulation {
   };
   void pack_record([[maybe_unused]] std::size_t i) {
     if constexpr (packed_records) {
-      double* r = records_[i].x;
-      r[0] = p_.s[i].x();
-      r[1] = p_.s[i].y();
-      r[2] = p_.v[i].x();
-      r[3] = p_.v[i].y();
-      r[4] = p_.radius[i];
-      if constexpr (rotating) {
-        r[5] = p_.angular.omega[i];
-        r[6] = p_.angular.dr[i].x();
-        r[7] = p_.angular.dr[i].y();
-      } else {
-        r[5] = r[6] = r[7] = 0.0;
-      }
+      static constexpr double none[2] = {0.0, 0.0};
+      if constexpr (rotating)
+        simd::store_record(p_.s[i].data(), p_.v[i].data(), p_.radius[i], p_.angular.omega[i],
+                           p_.angular.dr[i].data(), records_[i].x);
+      else
+        simd::store_record(p_.s[i].data(), p_.v[i].data(), p_.radius[i], 0.0, none, records_[i].x);
     }
   }
   void pack_records() {

@@ -165,6 +165,19 @@ inline void store_interleaved8(const Doubles& x, const Doubles& y, double* xy) {
   _mm512_storeu_pd(xy + 8,
                    _mm512_permutex2var_pd(lo, _mm512_set_epi64(15, 14, 7, 6, 13, 12, 5, 4), hi));
 }
+
+/// One 64-byte record (aligned) of four pairs of doubles: a[0..1], b[0..1], c0 c1, d[0..1],
+/// in one store (eight scalar stores cost the kernel's per-disc pass about 6 %).
+inline void store_record(const double* a, const double* b, double c0, double c1, const double* d,
+                         double* out) {
+  const __m256d lo =
+      _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(a)), _mm_loadu_pd(b), 1);
+  const __m256d hi =
+      _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_set_pd(c1, c0)), _mm_loadu_pd(d), 1);
+  const __m512d z = _mm512_setzero_pd();
+  const __m512d low = _mm512_mask_insertf64x4(z, 0xff, z, lo, 0);
+  _mm512_store_pd(out, _mm512_mask_insertf64x4(low, 0xff, low, hi, 1));
+}
 #else
 inline constexpr bool transposes = false;
 // Declared only, for code that names them in branches discarded without AVX-512.
@@ -172,6 +185,8 @@ template <class... A>
 void transpose8(A&&...);
 template <class... A>
 Doubles gather8(A&&...);
+template <class... A>
+void store_record(A&&...);
 template <class... A>
 void deinterleave8(A&&...);
 template <class... A>
