@@ -179,7 +179,42 @@ void check_hooks() {
     if constexpr (R) BOOST_TEST(p.angular.omega[i] == q.angular.omega[i]);
   }
 }
+
+// A stepper that declares increments_are_dt_velocity stores, bit for bit, dr = dt v and
+// dtheta = dt w of the velocities it leaves: the contact kernel then takes dt w from the
+// disc's record for dtheta (Simulation::increments_from_velocity). Gear's increments are
+// Taylor series in dt: it must not declare it, and they differ.
+template <class S>
+bool increments_are_dt_velocity() {
+  prep::LatticeSpec spec;
+  spec.nx = spec.ny = 4;
+  auto p = prep::square_lattice<true>(spec).particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.v[i] = Vec2(std::sin(double(i)), std::cos(3.0 * double(i)));
+    p.f[i] = Vec2(std::cos(5.0 * double(i)), 0.3);
+    p.angular.omega[i] = std::cos(double(i));
+    p.angular.torque[i] = 0.1 * std::sin(7.0 * double(i));
+  }
+  const double dt = 1.7e-3;
+  typename S::template Data<true> d{};
+  S::initialise(p, d, dt);
+  S::predict(p, d, dt, Mat2::Identity());
+  bool all = true;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    all = all && p.angular.dr[i].x() == dt * p.v[i].x() && p.angular.dr[i].y() == dt * p.v[i].y() &&
+          p.angular.dtheta[i] == dt * p.angular.omega[i];
+  return all;
+}
 }  // namespace
+
+BOOST_AUTO_TEST_CASE(steppers_that_declare_velocity_increments_store_exactly_dt_v_and_dt_w) {
+  static_assert(IncrementsFromVelocity<integrate::VelocityVerlet>);
+  static_assert(IncrementsFromVelocity<integrate::SymplecticEuler>);
+  static_assert(!IncrementsFromVelocity<integrate::Gear3>);
+  BOOST_TEST(increments_are_dt_velocity<integrate::VelocityVerlet>());
+  BOOST_TEST(increments_are_dt_velocity<integrate::SymplecticEuler>());
+  BOOST_TEST(!increments_are_dt_velocity<integrate::Gear3>());
+}
 
 BOOST_AUTO_TEST_CASE(steppers_call_their_hooks_once_per_disc_where_the_driver_needs_them) {
   check_hooks<integrate::VelocityVerlet, false>();

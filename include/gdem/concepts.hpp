@@ -96,7 +96,9 @@ concept VectorisedLaw =
 /// disc i's entries in iteration i, and they end without a barrier: the driver places the
 /// barriers where it reads other discs. Rotations are integrated only when `p` is
 /// `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
-/// started with the jerk (Gear).
+/// started with the jerk (Gear); `S::increments_are_dt_velocity` true where predict stores
+/// exactly dr = dt v and dtheta = dt w of the velocities it leaves (the kick-drift steppers):
+/// the contact kernel then takes dt w from the disc's record instead of loading dtheta.
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {
@@ -107,6 +109,9 @@ concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<
 };
 template <class S>
 concept Stepper = StepperFor<S, false> && StepperFor<S, true>;
+/// A stepper whose increments are dt times its velocities (see `S::increments_are_dt_velocity`).
+template <class S>
+concept IncrementsFromVelocity = requires { requires S::increments_are_dt_velocity; };
 
 /// A periodic cell: the 2x2 matrix h whose columns are the cell vectors.
 ///

@@ -676,7 +676,8 @@ class Simulation {
 
   // The history of lanes k, k+1, ... as the law's HistoryOf<T> (a History is made of
   // doubles: double c of lane l goes to lane l of member c), and back, where separated
-  // lanes get a fresh History.
+  // lanes get a fresh History. A history of one double (the Coulomb spring's) is one vector
+  // load and one blended store (copied lane by lane it cost the frictional step ~4 %).
   static constexpr std::size_t history_doubles =
       stores_history ? sizeof(History) / sizeof(double) : 0;
   template <class T>
@@ -688,6 +689,10 @@ class Simulation {
       return {};
     } else if constexpr (!simd::is_vector<T>) {
       return h[k];
+    } else if constexpr (history_doubles == 1) {
+      T a;
+      __builtin_memcpy(&a, static_cast<const void*>(h + k), sizeof(T));
+      return std::bit_cast<HistoryLanes<T>>(a);
     } else {
       std::array<T, history_doubles> a;
       for (std::size_t l = 0; l < simd::width; ++l) {
@@ -701,6 +706,11 @@ class Simulation {
   static void store_history(History* h, std::size_t k, const M& live, const HistoryLanes<T>& x) {
     if constexpr (!simd::is_vector<T>) {
       h[k] = live ? x : History{};
+    } else if constexpr (history_doubles == 1) {
+      const T a = std::bit_cast<T>(x);
+      const T fresh = simd::broadcast<T>(std::bit_cast<double>(History{}));
+      const T y = simd::select(live, a, fresh);
+      __builtin_memcpy(static_cast<void*>(h + k), &y, sizeof(T));  // (History: trivially copyable)
     } else {
       const auto a = std::bit_cast<std::array<T, history_doubles>>(x);
       const auto fresh = std::bit_cast<std::array<double, history_doubles>>(History{});
@@ -711,6 +721,10 @@ class Simulation {
       }
     }
   }
+
+  // Whether the step's rotation dtheta is dt w of the spin the kernel reads (the stepper's
+  // trait, gdem::Stepper): dt w is then one product per lane instead of a gather per end.
+  static constexpr bool increments_from_velocity = IncrementsFromVelocity<Step>;
 
   // Entries k, k+1, ... (one per lane of T).
   template <class T, bool Advance>
@@ -765,8 +779,15 @@ class Simulation {
         const T mx = rx - 0.5 * dux, my = ry - 0.5 * duy;
         const T mid2 = mx * mx + my * my;
         const T inv_mid = simd::rsqrt(select(mid2 > zero, mid2, reach2));
-        kin.slip = (duy * mx - dux * my) * inv_mid - (ri * gather<T>(w.dtheta, w.pi, k, 1, 0) +
-                                                      rj * gather<T>(w.dtheta, w.pj, k, 1, 0));
+        T dtheta_i, dtheta_j;
+        if constexpr (increments_from_velocity) {  // the same product the stepper stored
+          dtheta_i = w.step * a.w;
+          dtheta_j = w.step * b.w;
+        } else {
+          dtheta_i = gather<T>(w.dtheta, w.pi, k, 1, 0);
+          dtheta_j = gather<T>(w.dtheta, w.pj, k, 1, 0);
+        }
+        kin.slip = (duy * mx - dux * my) * inv_mid - (ri * dtheta_i + rj * dtheta_j);
       }
     }
     HistoryLanes<T> hk = load_history<T>(w.hist, k);

@@ -28,6 +28,7 @@ struct VelocityVerlet {
   static double stability_limit(double zeta_mode) {
     return interpolate_limit(critical_omega_dt, zeta_mode);
   }
+  static constexpr bool increments_are_dt_velocity = true;  ///< (kick_drift stores them)
   static constexpr int order = 2;
   template <bool Rotating>
   struct Data {};
