@@ -234,9 +234,14 @@ inline bool any(const M& m) {
   if constexpr (std::is_same_v<M, bool>) {
     return m;
   } else {
+#if defined(__AVX512F__)
+    // one test of the 8 lanes into a mask register (a loop over the lanes extracts each)
+    return _mm512_test_epi64_mask(__m512i(m), __m512i(m)) != 0;
+#else
     bool r = false;
     for (std::size_t l = 0; l < width; ++l) r |= m[l] != 0;
     return r;
+#endif
   }
 }
 
