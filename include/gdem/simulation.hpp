@@ -293,7 +293,8 @@ class Simulation {
     prepare_gather();
     if constexpr (packed_records) {
       records_.resize(p_.size());
-      for (std::size_t i = 0; i < p_.size(); ++i) pack_record(i);  // (positions wrapped)
+      const RecordPack pack = record_pack();
+      for (std::size_t i = 0; i < p_.size(); ++i) pack(i);  // (positions wrapped)
     }
   }
 
@@ -370,8 +371,8 @@ class Simulation {
   // n steps, run by every thread of a team (or by the calling thread alone, outside any
   // parallel region: a work-sharing loop then runs whole, a `single` at once, and a barrier
   // binds to nothing). The steppers' passes have no closing barrier (gdem::Stepper) and carry
-  // the driver's per-disc work: predict packs each disc's record (pack_record), correct first
-  // gathers each disc's force and torque from the pair list (gather_forces). Each pass reads
+  // the driver's per-disc work: predict packs each disc's record (RecordPack), correct first
+  // gathers each disc's force and torque from the pair list (ForceGather). Each pass reads
   // and writes only its thread's static block of discs, so a step with a fixed cell has two
   // barriers: the search's rebuild test (VerletList's displacement check shares out its max)
   // and the end of the contacts. The cell's updates and a rebuild run on one thread (after a
@@ -380,10 +381,8 @@ class Simulation {
   void steps_in_team(std::size_t n, std::exception_ptr& error) {
     const auto team = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
     if (t == 0) team_ = team;
-    auto pack = [this](std::size_t i) { pack_record(i); };
-    auto gather = [this](std::size_t i) { gather_forces(i); };
     for (std::size_t k = 0; k < n; ++k) {
-      Step::predict(p_, step_data_, dt_, cell_.h_inv(), pack);
+      Step::predict(p_, step_data_, dt_, cell_.h_inv(), record_pack());
       if constexpr (Cell::deforming) {
         GDEM_PRAGMA(omp barrier)
         GDEM_PRAGMA(omp single)
@@ -410,8 +409,8 @@ class Simulation {
       contacts(block_start(t, team), block_start(t + 1, team), dt_, cell_.h(),
                cell_.velocity_gradient(), true, sums_[t]);
       GDEM_PRAGMA(omp barrier)
-      if (coincident_in_team(team)) break;  // (thrown by run)
-      Step::correct(p_, step_data_, dt_, cell_.h_inv(), gather);
+      if (coincident_in_team(team)) break;                                // (thrown by run)
+      Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather());  // (after a rebuild)
       if constexpr (Cell::deforming) {
         GDEM_PRAGMA(omp barrier)
         GDEM_PRAGMA(omp single)
@@ -471,26 +470,53 @@ class Simulation {
     pack_records();  // shared out, with a barrier: every thread then reads all records
     contacts(block_start(t, nt), block_start(t + 1, nt), step, h, l, advance, sums_[t]);
     GDEM_PRAGMA(omp barrier)
+    const ForceGather gather = force_gather();
     GDEM_FOR_EACH_DISC
-    for (std::size_t i = 0; i < p_.size(); ++i) gather_forces(i);
+    for (std::size_t i = 0; i < p_.size(); ++i) gather(i);
   }
 
-  // Disc i's force (and torque) from the entries that name it, in list order.
-  void gather_forces(std::size_t i) {
-    const Vec2* pf = pair_force_.data();
-    Vec2 f = Vec2::Zero();
-    [[maybe_unused]] double ft = 0.0;
-    for (std::uint32_t k = gather_.first_i[i]; k < gather_.first_i[i + 1]; ++k) {
-      f += pf[k];
-      if constexpr (rotating) ft += pair_ft_[k];
+  // Disc i's force (and torque) from the entries that name it, in list order: the driver's
+  // hook in correct's pass. The hooks hold the arrays' data pointers, taken once per pass
+  // (through the vectors they would be re-read after every store: Eigen's and the intrinsics'
+  // stores may alias anything, a pass cost ~13 % more).
+  struct ForceGather {
+    const Vec2* pair_force;
+    const double* pair_ft;  // rotating scenes only
+    const std::uint32_t *first_i, *first_j, *by_j;
+    Vec2* f;
+    double* torque;  // rotating scenes only
+    const double* radius;
+    void operator()(std::size_t i) const {
+      Vec2 sum = Vec2::Zero();
+      [[maybe_unused]] double ft = 0.0;
+      for (std::uint32_t k = first_i[i]; k < first_i[i + 1]; ++k) {
+        sum += pair_force[k];
+        if constexpr (rotating) ft += pair_ft[k];
+      }
+      for (std::uint32_t e = first_j[i]; e < first_j[i + 1]; ++e) {
+        const std::uint32_t k = by_j[e];
+        sum -= pair_force[k];
+        if constexpr (rotating) ft += pair_ft[k];
+      }
+      f[i] = sum;
+      if constexpr (rotating) torque[i] = radius[i] * ft;
     }
-    for (std::uint32_t e = gather_.first_j[i]; e < gather_.first_j[i + 1]; ++e) {
-      const std::uint32_t k = gather_.by_j[e];
-      f -= pf[k];
-      if constexpr (rotating) ft += pair_ft_[k];
+  };
+  // (valid until the list is rebuilt)
+  ForceGather force_gather() {
+    ForceGather g{pair_force_.data(),
+                  nullptr,
+                  gather_.first_i.data(),
+                  gather_.first_j.data(),
+                  gather_.by_j.data(),
+                  p_.f.data(),
+                  nullptr,
+                  p_.radius.data()};
+    if constexpr (rotating) {
+      g.pair_ft = pair_ft_.data();
+      g.torque = p_.angular.torque.data();
     }
-    p_.f[i] = f;
-    if constexpr (rotating) p_.angular.torque[i] = p_.radius[i] * ft;
+    return g;
   }
 
   // Which list entries name each disc: as i, entries [first_i[d], first_i[d + 1]) (the list
@@ -581,20 +607,37 @@ class Simulation {
   struct alignas(64) DiscRecord {
     double x[8];
   };
-  void pack_record([[maybe_unused]] std::size_t i) {
-    if constexpr (packed_records) {
-      static constexpr double none[2] = {0.0, 0.0};
-      if constexpr (rotating)
-        simd::store_record(p_.s[i].data(), p_.v[i].data(), p_.radius[i], p_.angular.omega[i],
-                           p_.angular.dr[i].data(), records_[i].x);
-      else
-        simd::store_record(p_.s[i].data(), p_.v[i].data(), p_.radius[i], 0.0, none, records_[i].x);
+  // Disc i's record: the driver's hook in predict's pass (the pointers as ForceGather's).
+  struct RecordPack {
+    const Vec2 *s, *v;
+    const double* radius;
+    const double* omega;  // rotating scenes only
+    const Vec2* dr;       // rotating scenes only
+    DiscRecord* records;
+    void operator()([[maybe_unused]] std::size_t i) const {
+      if constexpr (packed_records) {
+        static constexpr double none[2] = {0.0, 0.0};
+        if constexpr (rotating)
+          simd::store_record(s[i].data(), v[i].data(), radius[i], omega[i], dr[i].data(),
+                             records[i].x);
+        else
+          simd::store_record(s[i].data(), v[i].data(), radius[i], 0.0, none, records[i].x);
+      }
     }
+  };
+  RecordPack record_pack() {
+    RecordPack r{p_.s.data(), p_.v.data(), p_.radius.data(), nullptr, nullptr, records_.data()};
+    if constexpr (rotating) {
+      r.omega = p_.angular.omega.data();
+      r.dr = p_.angular.dr.data();
+    }
+    return r;
   }
   void pack_records() {
     if constexpr (packed_records) {
+      const RecordPack pack = record_pack();
       GDEM_FOR_EACH_DISC
-      for (std::size_t i = 0; i < p_.size(); ++i) pack_record(i);
+      for (std::size_t i = 0; i < p_.size(); ++i) pack(i);
     }
   }
 

@@ -77,6 +77,24 @@ struct Particles {
   }
 };
 
+/// The angular arrays' data pointers (rotating scenes; empty otherwise), for the steppers'
+/// loops (see kick_drift).
+template <bool R>
+struct AngularArrays {
+  explicit AngularArrays(Particles<R>&) {}
+};
+template <>
+struct AngularArrays<true> {
+  explicit AngularArrays(Particles<true>& p)
+      : omega(p.angular.omega.data()),
+        torque(p.angular.torque.data()),
+        inv_inertia(p.angular.inv_inertia.data()),
+        dtheta(p.angular.dtheta.data()),
+        dr(p.angular.dr.data()) {}
+  double *omega, *torque, *inv_inertia, *dtheta;
+  Vec2* dr;
+};
+
 /// The no-op per-disc hook of the steppers' passes (see `gdem::Stepper`).
 struct NoDiscHook {
   void operator()(std::size_t) const {}
@@ -90,16 +108,24 @@ struct NoDiscHook {
 template <bool R, class After = NoDiscHook>
 void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {}) {
   const Mat2 m = h_inv * dt;
+  // The arrays' data pointers, taken once: read through the vectors they would be re-read
+  // after every store (Eigen's stores, like the intrinsics', may alias anything), which cost
+  // the driver's fused passes ~13 % of a step. The steppers' loops all do this.
+  Vec2* const v = p.v.data();
+  Vec2* const s = p.s.data();
+  const Vec2* const f = p.f.data();
+  const double* const inv_mass = p.inv_mass.data();
+  [[maybe_unused]] AngularArrays<R> a(p);
+  const std::size_t n = p.size();
   GDEM_FOR_EACH_DISC_NOWAIT
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const Vec2 v = p.v[i] + (tau * p.inv_mass[i]) * p.f[i];
-    p.v[i] = v;
-    p.s[i] += m * v;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2 vi = v[i] + (tau * inv_mass[i]) * f[i];
+    v[i] = vi;
+    s[i] += m * vi;
     if constexpr (R) {
-      auto& a = p.angular;
       const double w = a.omega[i] + tau * a.inv_inertia[i] * a.torque[i];
       a.omega[i] = w;
-      a.dr[i] = dt * v;
+      a.dr[i] = dt * vi;
       a.dtheta[i] = dt * w;
     }
     after(i);

@@ -86,27 +86,33 @@ struct Gear3 {
   static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
                       After&& after = {}) {
     const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
+    Vec2* const s = p.s.data();  // (the pointers taken once: see kick_drift)
+    Vec2* const v = p.v.data();
+    Vec2* const a = d.a.data();
+    const Vec2* const b = d.b.data();
+    [[maybe_unused]] AngularArrays<R> an(p);
+    const std::size_t n = p.size();
     GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      const Vec2 dr = dt * p.v[i] + h2 * d.a[i] + h3 * d.b[i];
-      p.s[i] += h_inv * dr;
-      p.v[i] += dt * d.a[i] + h2 * d.b[i];
-      d.a[i] += dt * d.b[i];
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec2 dr = dt * v[i] + h2 * a[i] + h3 * b[i];
+      s[i] += h_inv * dr;
+      v[i] += dt * a[i] + h2 * b[i];
+      a[i] += dt * b[i];
       if constexpr (R)
-        p.angular.dr[i] = dr;
+        an.dr[i] = dr;
       else
         after(i);
     }
     if constexpr (R) {
-      auto& an = p.angular;
-      auto& g = d.angular;
+      double* const alpha = d.angular.alpha.data();
+      const double* const beta = d.angular.beta.data();
       // (the same static blocks: disc i's linear part above was this thread's)
       GDEM_FOR_EACH_DISC_NOWAIT
-      for (std::size_t i = 0; i < p.size(); ++i) {
+      for (std::size_t i = 0; i < n; ++i) {
         // The rotation over the step, from the same Taylor series as the displacement.
-        an.dtheta[i] = dt * an.omega[i] + h2 * g.alpha[i] + h3 * g.beta[i];
-        an.omega[i] += dt * g.alpha[i] + h2 * g.beta[i];
-        g.alpha[i] += dt * g.beta[i];
+        an.dtheta[i] = dt * an.omega[i] + h2 * alpha[i] + h3 * beta[i];
+        an.omega[i] += dt * alpha[i] + h2 * beta[i];
+        alpha[i] += dt * beta[i];
         after(i);
       }
     }
@@ -121,25 +127,33 @@ struct Gear3 {
     const Mat2 mr = kr * h_inv;
     // the hook in a pass of its own: fused into the corrector's loop it cost ~10 % of a Gear
     // step (same-run A/B, native build)
+    const std::size_t n = p.size();
     GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < p.size(); ++i) before(i);
+    for (std::size_t i = 0; i < n; ++i) before(i);
+    Vec2* const s = p.s.data();  // (the pointers taken once: see kick_drift)
+    Vec2* const v = p.v.data();
+    const Vec2* const f = p.f.data();
+    const double* const inv_mass = p.inv_mass.data();
+    Vec2* const a = d.a.data();
+    Vec2* const b = d.b.data();
     GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      const Vec2 da = p.inv_mass[i] * p.f[i] - d.a[i];
-      p.s[i] += mr * da;
-      p.v[i] += kv * da;
-      d.a[i] += c2 * da;
-      d.b[i] += kb * da;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec2 da = inv_mass[i] * f[i] - a[i];
+      s[i] += mr * da;
+      v[i] += kv * da;
+      a[i] += c2 * da;
+      b[i] += kb * da;
     }
     if constexpr (R) {
-      auto& an = p.angular;
-      auto& g = d.angular;
+      AngularArrays<R> an(p);
+      double* const alpha = d.angular.alpha.data();
+      double* const beta = d.angular.beta.data();
       GDEM_FOR_EACH_DISC_NOWAIT
-      for (std::size_t i = 0; i < p.size(); ++i) {
-        const double da = an.inv_inertia[i] * an.torque[i] - g.alpha[i];
+      for (std::size_t i = 0; i < n; ++i) {
+        const double da = an.inv_inertia[i] * an.torque[i] - alpha[i];
         an.omega[i] += kv * da;
-        g.alpha[i] += c2 * da;
-        g.beta[i] += kb * da;
+        alpha[i] += c2 * da;
+        beta[i] += kb * da;
       }
     }
   }
