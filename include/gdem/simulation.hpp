@@ -859,14 +859,16 @@ class Simulation {
   // Entries k, k+1, ...: evaluated, their forces (interleaved x, y) and tangential forces
   // stored with the entries, the virial and the deepest contact summed.
   template <class T, bool Advance>
-  [[gnu::always_inline]] inline void take_lanes(const KernelView& w, std::size_t k, double* pf,
-                                                KernelSums<T>& sums, DeepestContact& deepest) {
+  [[gnu::always_inline]] static inline void take_lanes(const KernelView& w, std::size_t k,
+                                                       double* pf, [[maybe_unused]] double* pft,
+                                                       KernelSums<T>& sums,
+                                                       DeepestContact& deepest) {
     constexpr std::size_t n = simd::is_vector<T> ? simd::width : 1;
     const LaneOut<T> o = evaluate_lanes<T, Advance>(w, k);
     if constexpr (!simd::is_vector<T>) {
       if (o.smaller_radius == 0.0) {  // one contact at a time: the pair is apart, no force
-        pair_force_[k].setZero();
-        if constexpr (rotating) pair_ft_[k] = 0.0;
+        pf[2 * k] = pf[2 * k + 1] = 0.0;
+        if constexpr (rotating) pft[k] = 0.0;
         sums.undefined += o.undefined;
         return;
       }
@@ -877,7 +879,7 @@ class Simulation {
     sums.vyy -= o.fy * o.ry;
     sums.undefined += o.undefined;
     simd::store_interleaved(o.fx, o.fy, pf + 2 * k);
-    if constexpr (rotating) simd::store(o.ft, pair_ft_.data() + k);
+    if constexpr (rotating) simd::store(o.ft, pft + k);
     // the deepest contact, overlap / smaller radius (divided only for a new deepest; the lanes
     // are looked at one by one only where one of them goes deeper, rarely after a few groups)
     if (simd::any(o.overlap > deepest.ratio * o.smaller_radius)) {
@@ -922,15 +924,18 @@ class Simulation {
       w.dr = doubles(p_.angular.dr);
       w.dtheta = p_.angular.dtheta.data();
     }
+    // (the outputs' pointers taken once, as the hooks': ForceGather)
     double* const pf = doubles(pair_force_);
+    double* pft = nullptr;
+    if constexpr (rotating) pft = pair_ft_.data();
     DeepestContact deepest;
     KernelSums<Lanes> vector_sums;
     KernelSums<double> tail_sums;
     std::size_t k = k0;
     if constexpr (vectorised)
       for (; k + lanes <= k1; k += lanes)
-        take_lanes<Lanes, Advance>(w, k, pf, vector_sums, deepest);
-    for (; k < k1; ++k) take_lanes<double, Advance>(w, k, pf, tail_sums, deepest);
+        take_lanes<Lanes, Advance>(w, k, pf, pft, vector_sums, deepest);
+    for (; k < k1; ++k) take_lanes<double, Advance>(w, k, pf, pft, tail_sums, deepest);
     acc.virial << simd::sum(vector_sums.vxx) + tail_sums.vxx,
         simd::sum(vector_sums.vxy) + tail_sums.vxy, simd::sum(vector_sums.vyx) + tail_sums.vyx,
         simd::sum(vector_sums.vyy) + tail_sums.vyy;
