@@ -132,6 +132,24 @@ void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After
   }
 }
 
+/// The kick alone, v += tau F/m and w += tau T/I (Verlet's closing half kick, symplectic
+/// Euler's corrector), with `before(i)` called before disc i's force is read; no closing
+/// barrier.
+template <bool R, class Before = NoDiscHook>
+void kick(Particles<R>& p, double tau, Before&& before = {}) {
+  Vec2* const v = p.v.data();  // (the pointers taken once: see kick_drift)
+  const Vec2* const f = p.f.data();
+  const double* const inv_mass = p.inv_mass.data();
+  [[maybe_unused]] AngularArrays<R> a(p);
+  const std::size_t n = p.size();
+  GDEM_FOR_EACH_DISC_NOWAIT
+  for (std::size_t i = 0; i < n; ++i) {
+    before(i);
+    v[i] += (tau * inv_mass[i]) * f[i];
+    if constexpr (R) a.omega[i] += tau * a.inv_inertia[i] * a.torque[i];
+  }
+}
+
 /// The drift r += v dt alone (symplectic Euler's prediction).
 template <bool R, class After = NoDiscHook>
 void drift(Particles<R>& p, double dt, const Mat2& h_inv, After&& after = {}) {

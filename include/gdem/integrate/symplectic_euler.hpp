@@ -45,17 +45,7 @@ struct SymplecticEuler {
 
   template <bool R, class Before = NoDiscHook>
   static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {}) {
-    Vec2* const v = p.v.data();  // (the pointers taken once: see kick_drift)
-    const Vec2* const f = p.f.data();
-    const double* const inv_mass = p.inv_mass.data();
-    [[maybe_unused]] AngularArrays<R> a(p);
-    const std::size_t n = p.size();
-    GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < n; ++i) {
-      before(i);
-      v[i] += (dt * inv_mass[i]) * f[i];
-      if constexpr (R) a.omega[i] += dt * a.inv_inertia[i] * a.torque[i];
-    }
+    kick(p, dt, before);
   }
 };
 

@@ -45,22 +45,6 @@ struct VelocityVerlet {
   static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {}) {
     kick(p, 0.5 * dt, before);
   }
-
- private:
-  template <bool R, class Before>
-  static void kick(Particles<R>& p, double tau, Before& before) {
-    Vec2* const v = p.v.data();  // (the pointers taken once: see kick_drift)
-    const Vec2* const f = p.f.data();
-    const double* const inv_mass = p.inv_mass.data();
-    [[maybe_unused]] AngularArrays<R> a(p);
-    const std::size_t n = p.size();
-    GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < n; ++i) {
-      before(i);
-      v[i] += (tau * inv_mass[i]) * f[i];
-      if constexpr (R) a.omega[i] += tau * a.inv_inertia[i] * a.torque[i];
-    }
-  }
 };
 
 static_assert(Stepper<VelocityVerlet>, "VelocityVerlet must satisfy gdem::Stepper");
