@@ -77,8 +77,7 @@ struct Particles {
   }
 };
 
-/// The angular arrays' data pointers (rotating scenes; empty otherwise), for the steppers'
-/// loops (see kick_drift).
+/// The angular arrays' data pointers (rotating scenes; empty otherwise): see DiscArrays.
 template <bool R>
 struct AngularArrays {
   explicit AngularArrays(Particles<R>&) {}
@@ -95,6 +94,24 @@ struct AngularArrays<true> {
   Vec2* dr;
 };
 
+/// The discs' arrays' data pointers for the steppers' loops, taken once per pass: read
+/// through the vectors they would be re-read after every store (Eigen's stores, like the
+/// intrinsics', may alias anything), which cost the driver's fused passes ~13 % of a step.
+template <bool R>
+struct DiscArrays {
+  explicit DiscArrays(Particles<R>& p)
+      : s(p.s.data()),
+        v(p.v.data()),
+        f(p.f.data()),
+        inv_mass(p.inv_mass.data()),
+        angular(p),
+        n(p.size()) {}
+  Vec2 *s, *v, *f;
+  const double* inv_mass;
+  [[no_unique_address]] AngularArrays<R> angular;
+  std::size_t n;
+};
+
 /// The no-op per-disc hook of the steppers' passes (see `gdem::Stepper`).
 struct NoDiscHook {
   void operator()(std::size_t) const {}
@@ -108,24 +125,17 @@ struct NoDiscHook {
 template <bool R, class After = NoDiscHook>
 void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {}) {
   const Mat2 m = h_inv * dt;
-  // The arrays' data pointers, taken once: read through the vectors they would be re-read
-  // after every store (Eigen's stores, like the intrinsics', may alias anything), which cost
-  // the driver's fused passes ~13 % of a step. The steppers' loops all do this.
-  Vec2* const v = p.v.data();
-  Vec2* const s = p.s.data();
-  const Vec2* const f = p.f.data();
-  const double* const inv_mass = p.inv_mass.data();
-  [[maybe_unused]] AngularArrays<R> a(p);
-  const std::size_t n = p.size();
+  const DiscArrays<R> d(p);
   GDEM_FOR_EACH_DISC_NOWAIT
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec2 vi = v[i] + (tau * inv_mass[i]) * f[i];
-    v[i] = vi;
-    s[i] += m * vi;
+  for (std::size_t i = 0; i < d.n; ++i) {
+    const Vec2 v = d.v[i] + (tau * d.inv_mass[i]) * d.f[i];
+    d.v[i] = v;
+    d.s[i] += m * v;
     if constexpr (R) {
+      const auto& a = d.angular;
       const double w = a.omega[i] + tau * a.inv_inertia[i] * a.torque[i];
       a.omega[i] = w;
-      a.dr[i] = dt * vi;
+      a.dr[i] = dt * v;
       a.dtheta[i] = dt * w;
     }
     after(i);
@@ -137,16 +147,12 @@ void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After
 /// barrier.
 template <bool R, class Before = NoDiscHook>
 void kick(Particles<R>& p, double tau, Before&& before = {}) {
-  Vec2* const v = p.v.data();  // (the pointers taken once: see kick_drift)
-  const Vec2* const f = p.f.data();
-  const double* const inv_mass = p.inv_mass.data();
-  [[maybe_unused]] AngularArrays<R> a(p);
-  const std::size_t n = p.size();
+  const DiscArrays<R> d(p);
   GDEM_FOR_EACH_DISC_NOWAIT
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < d.n; ++i) {
     before(i);
-    v[i] += (tau * inv_mass[i]) * f[i];
-    if constexpr (R) a.omega[i] += tau * a.inv_inertia[i] * a.torque[i];
+    d.v[i] += (tau * d.inv_mass[i]) * d.f[i];
+    if constexpr (R) d.angular.omega[i] += tau * d.angular.inv_inertia[i] * d.angular.torque[i];
   }
 }
 

@@ -86,12 +86,13 @@ struct Gear3 {
   static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
                       After&& after = {}) {
     const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
-    Vec2* const s = p.s.data();  // (the pointers taken once: see kick_drift)
-    Vec2* const v = p.v.data();
+    const DiscArrays<R> q(p);  // (the pointers taken once)
+    Vec2* const s = q.s;
+    Vec2* const v = q.v;
     Vec2* const a = d.a.data();
     const Vec2* const b = d.b.data();
-    [[maybe_unused]] AngularArrays<R> an(p);
-    const std::size_t n = p.size();
+    [[maybe_unused]] const auto& an = q.angular;
+    const std::size_t n = q.n;
     GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < n; ++i) {
       const Vec2 dr = dt * v[i] + h2 * a[i] + h3 * b[i];
@@ -127,13 +128,14 @@ struct Gear3 {
     const Mat2 mr = kr * h_inv;
     // the hook in a pass of its own: fused into the corrector's loop it cost ~10 % of a Gear
     // step (same-run A/B, native build)
-    const std::size_t n = p.size();
+    const DiscArrays<R> q(p);  // (the pointers taken once)
+    const std::size_t n = q.n;
     GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < n; ++i) before(i);
-    Vec2* const s = p.s.data();  // (the pointers taken once: see kick_drift)
-    Vec2* const v = p.v.data();
-    const Vec2* const f = p.f.data();
-    const double* const inv_mass = p.inv_mass.data();
+    Vec2* const s = q.s;
+    Vec2* const v = q.v;
+    const Vec2* const f = q.f;
+    const double* const inv_mass = q.inv_mass;
     Vec2* const a = d.a.data();
     Vec2* const b = d.b.data();
     GDEM_FOR_EACH_DISC_NOWAIT
@@ -145,7 +147,7 @@ struct Gear3 {
       b[i] += kb * da;
     }
     if constexpr (R) {
-      AngularArrays<R> an(p);
+      const auto& an = q.angular;
       double* const alpha = d.angular.alpha.data();
       double* const beta = d.angular.beta.data();
       GDEM_FOR_EACH_DISC_NOWAIT
