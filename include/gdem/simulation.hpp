@@ -409,8 +409,9 @@ class Simulation {
       contacts(block_start(t, team), block_start(t + 1, team), dt_, cell_.h(),
                cell_.velocity_gradient(), true, sums_[t]);
       GDEM_PRAGMA(omp barrier)
-      if (coincident_in_team(team)) break;                                // (thrown by run)
-      Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather());  // (after a rebuild)
+      if (coincident_in_team(team)) break;  // (thrown by run)
+      // (the gather's pointers taken after this step's rebuild, if there was one)
+      Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather());
       if constexpr (Cell::deforming) {
         GDEM_PRAGMA(omp barrier)
         GDEM_PRAGMA(omp single)
