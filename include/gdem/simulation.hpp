@@ -479,7 +479,7 @@ class Simulation {
   // Disc i's force (and torque) from the entries that name it, in list order: the driver's
   // hook in correct's pass. The hooks hold the arrays' data pointers, taken once per pass
   // (through the vectors they would be re-read after every store: Eigen's and the intrinsics'
-  // stores may alias anything, a pass cost ~13 % more).
+  // stores may alias anything: a native step was ~12 % slower).
   struct ForceGather {
     const Vec2* pair_force;
     const double* pair_ft;  // rotating scenes only

@@ -96,7 +96,7 @@ struct AngularArrays<true> {
 
 /// The discs' arrays' data pointers for the steppers' loops, taken once per pass: read
 /// through the vectors they would be re-read after every store (Eigen's stores, like the
-/// intrinsics', may alias anything), which cost the driver's fused passes ~13 % of a step.
+/// intrinsics', may alias anything), which made a native step ~12 % slower.
 template <bool R>
 struct DiscArrays {
   explicit DiscArrays(Particles<R>& p)

@@ -167,7 +167,7 @@ inline void store_interleaved8(const Doubles& x, const Doubles& y, double* xy) {
 }
 
 /// One 64-byte record (aligned) of four pairs of doubles: a[0..1], b[0..1], c0 c1, d[0..1],
-/// in one store (eight scalar stores cost the kernel's per-disc pass about 6 %).
+/// in one store (eight scalar stores made a native frictional step ~3.5 % slower).
 inline void store_record(const double* a, const double* b, double c0, double c1, const double* d,
                          double* out) {
   const __m256d lo =
