@@ -161,8 +161,21 @@ def read_dump(path):
     return {c: [r[j] for r in rows] for j, c in enumerate(cols)}
 
 
-def gdem_bench(binary, state, args):
-    r = subprocess.run([binary, "--state", state] + args, capture_output=True, text=True)
+def pin(cpu):
+    """Every later process on one CPU: on a small VM the virtual CPUs run at different speeds
+    (measured here: 5.4e7 against 4.1e7 particle-steps/s for the same binary at the same time),
+    so runs the scheduler moves between them would compare CPUs as well as codes."""
+    if cpu == -1 or not hasattr(os, "sched_setaffinity"):
+        return None
+    every = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(every) if cpu is None else cpu})
+    return every
+
+
+def gdem_bench(binary, state, args, cpus=None):
+    """gdem-bench's JSON line; cpus: the CPUs it may use, if not the pinned one."""
+    r = subprocess.run([binary, "--state", state] + args, capture_output=True, text=True,
+                       preexec_fn=(lambda: os.sched_setaffinity(0, cpus)) if cpus else None)
     if r.returncode != 0:
         sys.exit(f"lammps_compare: gdem-bench failed: {r.stderr}")
     return json.loads(r.stdout)
@@ -180,9 +193,13 @@ def main():
     ap.add_argument("--json", help="write every measured number here")
     ap.add_argument("--portable-only", action="store_true",
                     help="time only the portable build (no -march=native build)")
+    ap.add_argument("--cpu", type=int,
+                    help="run LAMMPS and gdem on this CPU (default: the lowest this process may"
+                         " use; -1: wherever the scheduler puts them)")
     a = ap.parse_args()
     need_lammps()
     builds = build(not a.portable_only)
+    every_cpu = pin(a.cpu)
     gdem_run = builds["portable"][0]
     state = a.state or default_state(gdem_run)
     work = tempfile.mkdtemp(prefix="gdem-lammps-")
@@ -267,7 +284,8 @@ def main():
     for _ in range(a.runs):
         for v, extra in variants.items():
             args = common + ["--zeta", repr(a.zeta), "--steps", str(a.steps)] + extra  # later wins
-            speeds[v].append(gdem_bench(fast, data, args)["particle_steps_per_second"])
+            cpus = every_cpu if v == "threads2" else None  # (two threads: every CPU)
+            speeds[v].append(gdem_bench(fast, data, args, cpus)["particle_steps_per_second"])
     report["within_gdem"] = speeds
     for v in variants:
         if v == "base":

@@ -107,6 +107,44 @@ BOOST_AUTO_TEST_CASE(verlet_list_refuses_a_zero_skin) {
   BOOST_CHECK_THROW(search::VerletList(0.0), std::invalid_argument);
 }
 
+BOOST_AUTO_TEST_CASE(verlet_list_rebuilds_exactly_at_its_criterion) {
+  // 2 max |h ds| + ||h h_build^-1 - I||_F (2 R_max + skin) >= skin, met from below and above
+  // by one disc's displacement, by a stretch of the cell, and by both together.
+  const double skin = 0.1, side = 10.0, r_max = 0.5, tight = 1e-9;
+  const std::vector<Vec2> s0 = {{0.1, 0.1}, {0.3, 0.7}, {0.8, 0.4}};
+  const std::vector<double> radius = {0.3, r_max, 0.4};
+  const Mat2 h = test::square(side);
+  search::VerletList vl(skin);
+  PairList list;
+  vl.build(s0, radius, h, list);
+  BOOST_TEST(!vl.needs_rebuild(s0, h));
+  auto moved = [&](double distance) {  // disc 1 moved by `distance` along a diagonal
+    auto s = s0;
+    s[1] += Vec2(0.6, 0.8) * (distance / side);
+    return s;
+  };
+  BOOST_TEST(!vl.needs_rebuild(moved(0.5 * skin * (1 - tight)), h));
+  BOOST_TEST(vl.needs_rebuild(moved(0.5 * skin * (1 + tight)), h));
+  // a stretch eps along x: ||h' h^-1 - I||_F = eps
+  const double eps = skin / (2 * r_max + skin);
+  auto stretched = [&](double e) {
+    Mat2 g = h;
+    g(0, 0) *= 1 + e;
+    return g;
+  };
+  BOOST_TEST(!vl.needs_rebuild(s0, stretched(eps * (1 - tight))));
+  BOOST_TEST(vl.needs_rebuild(s0, stretched(eps * (1 + tight))));
+  BOOST_TEST(vl.needs_rebuild(s0, stretched(2 * eps)));  // (no margin left at all)
+  // half the margin used by each: disc 1 moved along y, which the stretch leaves alone
+  auto s = s0;
+  s[1].y() += 0.25 * skin * (1 - tight) / side;
+  BOOST_TEST(!vl.needs_rebuild(s, stretched(0.5 * eps)));
+  s[1].y() = s0[1].y() + 0.25 * skin * (1 + tight) / side;
+  BOOST_TEST(vl.needs_rebuild(s, stretched(0.5 * eps)));
+  vl.invalidate();
+  BOOST_TEST(vl.needs_rebuild(s0, h));
+}
+
 BOOST_AUTO_TEST_CASE(verlet_list_follows_a_purely_affine_shear) {
   // Discs too heavy to move: only the cell's deformation brings pairs together, which the
   // stretch term of the rebuild rule must catch.

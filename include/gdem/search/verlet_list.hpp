@@ -47,32 +47,48 @@ class VerletList {
   }
 
   /// In a team prepared for (prepare_team) every thread calls this: the displacement check
-  /// is shared out in static blocks, each thread's largest displacement goes to its slot,
-  /// and after a barrier every thread takes the same maximum (the one barrier of the call:
-  /// each thread's slot has two halves, used by alternate calls, so a call never overwrites
-  /// what a slower thread still reads from the call before). Outside a team it runs whole.
+  /// is shared out in static blocks, each thread's count of discs past the limit goes to its
+  /// slot, and after a barrier every thread adds the same counts (the one barrier of the
+  /// call: each thread's slot has two halves, used by alternate calls, so a call never
+  /// overwrites what a slower thread still reads from the call before). Outside a team it
+  /// runs whole.
   bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
     if (!valid_ || s.size() != s_build_.size()) return true;
     const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
-    auto moved2 = [&](std::size_t i) { return (h * (s[i] - s_build_[i])).squaredNorm(); };
-    double d2 = 0.0;
+    // The criterion as 4 |h (s_i - s_i^build)|^2 >= margin^2: a count of the discs past it
+    // vectorises, where a running maximum does not (a non-finite displacement counts as
+    // none, as it did in the maximum; check_health reports it).
+    const double margin = skin() - stretch * (2.0 * r_max_ + skin());
+    if (margin <= 0.0) return true;  // (the same answer on every thread: no barrier)
+    const double limit2 = 0.25 * margin * margin;
+    const double h00 = h(0, 0), h01 = h(0, 1), h10 = h(1, 0), h11 = h(1, 1);
+    const double* const now = reinterpret_cast<const double*>(s.data());  // (x0 y0 x1 ...)
+    const double* const then = reinterpret_cast<const double*>(s_build_.data());
+    auto past = [=](std::size_t i) -> unsigned {
+      const double dx = now[2 * i] - then[2 * i], dy = now[2 * i + 1] - then[2 * i + 1];
+      const double rx = h00 * dx + h01 * dy, ry = h10 * dx + h11 * dy;
+      return rx * rx + ry * ry >= limit2;
+    };
+    unsigned count = 0;
+    const std::size_t n = s.size();
     const auto team = std::size_t(parallel::team_size());
     if (team > 1 && slots_.size() >= team) {
       GDEM_FOR_EACH_DISC_NOWAIT
-      for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, moved2(i));
+      for (std::size_t i = 0; i < n; ++i) count += past(i);
       Slot& mine = slots_[std::size_t(parallel::team_rank())];
       const unsigned half = mine.calls++ & 1u;  // (every thread of a team makes the same calls)
-      mine.d2[half] = d2;
+      mine.past[half] = count;
       GDEM_PRAGMA(omp barrier)
-      for (std::size_t u = 0; u < team; ++u) d2 = std::max(d2, slots_[u].d2[half]);
+      count = 0;
+      for (std::size_t u = 0; u < team; ++u) count += slots_[u].past[half];
     } else {
       // (a team not prepared for: each thread checks every disc, once all have moved them)
       if (team > 1) {
         GDEM_PRAGMA(omp barrier)
       }
-      for (std::size_t i = 0; i < s.size(); ++i) d2 = std::max(d2, moved2(i));
+      for (std::size_t i = 0; i < n; ++i) count += past(i);
     }
-    return 2.0 * std::sqrt(d2) + stretch * (2.0 * r_max_ + skin()) >= skin();
+    return count > 0;
   }
 
   void build(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
@@ -93,7 +109,7 @@ class VerletList {
   bool valid_ = false;
   std::size_t builds_ = 0;
   struct alignas(64) Slot {  // (a cache line each: only its thread writes it)
-    double d2[2] = {0.0, 0.0};
+    unsigned past[2] = {0, 0};
     unsigned calls = 0;
   };
   mutable std::vector<Slot> slots_;  ///< one per thread of a team
