@@ -19,7 +19,12 @@ using namespace gdem;
 
 namespace {
 constexpr double sigma0 = 1.0;
-constexpr double stress_tolerance = 1e-3;  // the target must be held within 0.1 %
+// Held, the stress fluctuates about its target (a 256-disc packing under the cell's control:
+// about 2.5e-4 sigma0 rms from one check to the next, 5.3e-4 at most in 40 values): its mean
+// over the hold must be within 2e-4 (about 6 standard errors of a 20-check mean) and every
+// value within 2e-3 (8 rms; the old bound of 1e-3 on every value was 4 rms, and a rounding-
+// level change of the trajectory could cross it).
+constexpr double mean_tolerance = 2e-4, instant_tolerance = 2e-3;
 
 template <class Sim>
 Sim compressed_gas(std::size_t side, double mu, std::uint64_t seed) {
@@ -48,12 +53,20 @@ BOOST_AUTO_TEST_CASE(frictional_compression_reaches_and_holds_the_target_stress)
   BOOST_TEST_MESSAGE("mu = 0.5, N = 256: equilibrium after " << st.steps
                                                              << " steps, e = " << st.void_ratio);
   BOOST_REQUIRE(st.converged);
-  for (int check = 0; check < 20; ++check) {
-    const Mat2 s = sim.stress();
-    BOOST_TEST(std::abs(s(0, 0) / sigma0 - 1.0) <= stress_tolerance, "check " << check);
-    BOOST_TEST(std::abs(s(1, 1) / sigma0 - 1.0) <= stress_tolerance, "check " << check);
+  constexpr int checks = 20;
+  Mat2 mean = Mat2::Zero();
+  for (int check = 0; check < checks; ++check) {
+    const Mat2 s = sim.stress() / sigma0;
+    mean += s / checks;
+    BOOST_TEST(std::abs(s(0, 0) - 1.0) <= instant_tolerance, "check " << check);
+    BOOST_TEST(std::abs(s(1, 1) - 1.0) <= instant_tolerance, "check " << check);
     sim.run(2000);
   }
+  BOOST_TEST_MESSAGE("held over 40000 steps: mean sigma_xx - 1 = " << mean(0, 0) - 1.0
+                                                                    << ", sigma_yy - 1 = "
+                                                                    << mean(1, 1) - 1.0);
+  BOOST_TEST(std::abs(mean(0, 0) - 1.0) <= mean_tolerance);
+  BOOST_TEST(std::abs(mean(1, 1) - 1.0) <= mean_tolerance);
   const auto c = measure::coordination(sim);
   BOOST_TEST_MESSAGE("Z* = " << c.z_star << ", x0 = " << c.rattler_fraction);
   BOOST_TEST(c.z_star > 3.0);  // frictional packings are hypostatic relative to 4
