@@ -114,8 +114,11 @@ struct Gear3 {
         an.dtheta[i] = dt * an.omega[i] + h2 * alpha[i] + h3 * beta[i];
         an.omega[i] += dt * alpha[i] + h2 * beta[i];
         alpha[i] += dt * beta[i];
-        after(i);
       }
+      // the hook in a pass of its own, as in correct: the loops above then vectorise (fused
+      // into the angular loop it cost ~2-4 % of a Gear step, same-run A/B, native build)
+      GDEM_FOR_EACH_DISC_NOWAIT
+      for (std::size_t i = 0; i < n; ++i) after(i);
     }
   }
 
