@@ -168,7 +168,10 @@ def pin(cpu):
     if cpu == -1 or not hasattr(os, "sched_setaffinity"):
         return None
     every = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {min(every) if cpu is None else cpu})
+    try:
+        os.sched_setaffinity(0, {min(every) if cpu is None else cpu})
+    except (OSError, ValueError) as e:
+        sys.exit(f"lammps_compare: --cpu {cpu}: {e} (this process may use CPUs {sorted(every)})")
     return every
 
 
