@@ -62,9 +62,8 @@ BOOST_AUTO_TEST_CASE(frictional_compression_reaches_and_holds_the_target_stress)
     BOOST_TEST(std::abs(s(1, 1) - 1.0) <= instant_tolerance, "check " << check);
     sim.run(2000);
   }
-  BOOST_TEST_MESSAGE("held over 40000 steps: mean sigma_xx - 1 = " << mean(0, 0) - 1.0
-                                                                    << ", sigma_yy - 1 = "
-                                                                    << mean(1, 1) - 1.0);
+  BOOST_TEST_MESSAGE("held over 40000 steps: mean sigma_xx - 1 = "
+                     << mean(0, 0) - 1.0 << ", sigma_yy - 1 = " << mean(1, 1) - 1.0);
   BOOST_TEST(std::abs(mean(0, 0) - 1.0) <= mean_tolerance);
   BOOST_TEST(std::abs(mean(1, 1) - 1.0) <= mean_tolerance);
   const auto c = measure::coordination(sim);
