@@ -91,10 +91,11 @@ concept VectorisedLaw =
 ///
 /// The hooks f (default `NoDiscHook`) let the driver fuse its own per-disc work into the
 /// stepper's passes (packing the kernel's records after predict, gathering each disc's contact
-/// forces in correct): one pass over the discs instead of two. In a team of threads
-/// (Simulation::set_threads) the passes are `GDEM_FOR_EACH_DISC_NOWAIT` loops that touch only
-/// disc i's entries in iteration i, and they end without a barrier: the driver places the
-/// barriers where it reads other discs. Rotations are integrated only when `p` is
+/// forces in correct): one pass over the discs instead of two. (A stepper may call them in a
+/// pass of their own where its loops vectorise without them: Gear3 does, measured faster.) In
+/// a team of threads (Simulation::set_threads) the passes are `GDEM_FOR_EACH_DISC_NOWAIT` loops
+/// that touch only disc i's entries in iteration i, and they end without a barrier: the driver
+/// places the barriers where it reads other discs. Rotations are integrated only when `p` is
 /// `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
 /// started with the jerk (Gear); `S::increments_are_dt_velocity` true where predict stores
 /// exactly dr = dt v and dtheta = dt w of the velocities it leaves (the kick-drift steppers):
