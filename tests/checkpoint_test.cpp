@@ -94,6 +94,9 @@ BOOST_AUTO_TEST_CASE(damaged_state_is_refused_with_its_path) {
   auto swapped = save.json();
   std::swap(swapped["pair_i"][0], swapped["pair_j"][0]);
   expect_error(swapped, "$.pair_i");
+  auto far = save.json();  // an image two cells away: not what any search makes
+  far["pair_shift"][0] = 2.0;
+  expect_error(far, "$.pair_shift");
   auto text = save.json();
   text["cell"]["h"][0] = "wide";
   expect_error(text, "$.cell.h[0]");

@@ -180,10 +180,12 @@ void check_hooks() {
   }
 }
 
-// A stepper that declares increments_are_dt_velocity stores, bit for bit, dr = dt v and
-// dtheta = dt w of the velocities it leaves: the contact kernel then takes dt w from the
-// disc's record for dtheta (Simulation::increments_from_velocity). Gear's increments are
-// Taylor series in dt: it must not declare it, and they differ.
+// A stepper that declares increments_are_dt_velocity moves each disc, over predict, by
+// exactly dt v of the velocity it leaves (to the rounding of the position's sum): the contact
+// kernel then forms the step's displacements as dt (v_j - v_i) and its rotations as dt w
+// (Simulation::increments_from_velocity), and the stepper stores neither. Gear's increments
+// are Taylor series in dt: it must not declare it, its displacement differs from dt v, and it
+// stores its increments for the kernel (dr, the displacement it made, and dtheta != dt w).
 template <class S>
 bool increments_are_dt_velocity() {
   prep::LatticeSpec spec;
@@ -198,16 +200,25 @@ bool increments_are_dt_velocity() {
   const double dt = 1.7e-3;
   typename S::template Data<true> d{};
   S::initialise(p, d, dt);
+  const auto s0 = p.s;
   S::predict(p, d, dt, Mat2::Identity());
   bool all = true;
-  for (std::size_t i = 0; i < p.size(); ++i)
-    all = all && p.angular.dr[i].x() == dt * p.v[i].x() && p.angular.dr[i].y() == dt * p.v[i].y() &&
-          p.angular.dtheta[i] == dt * p.angular.omega[i];
+  std::size_t rotations_differ = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Vec2 moved = p.s[i] - s0[i];
+    all = all && (moved - dt * p.v[i]).cwiseAbs().maxCoeff() <= 1e-15 * (1.0 + s0[i].norm());
+    if constexpr (!IncrementsFromVelocity<S>) {
+      BOOST_TEST((p.angular.dr[i] - moved).norm() <= 1e-15 * (1.0 + s0[i].norm()));
+      rotations_differ += p.angular.dtheta[i] != dt * p.angular.omega[i];
+    }
+  }
+  if constexpr (!IncrementsFromVelocity<S>)  // (all but the discs with no torque)
+    BOOST_TEST(rotations_differ > p.size() / 2);
   return all;
 }
 }  // namespace
 
-BOOST_AUTO_TEST_CASE(steppers_that_declare_velocity_increments_store_exactly_dt_v_and_dt_w) {
+BOOST_AUTO_TEST_CASE(steppers_that_declare_velocity_increments_move_the_discs_by_exactly_dt_v) {
   static_assert(IncrementsFromVelocity<integrate::VelocityVerlet>);
   static_assert(IncrementsFromVelocity<integrate::SymplecticEuler>);
   static_assert(!IncrementsFromVelocity<integrate::Gear3>);

@@ -97,9 +97,10 @@ concept VectorisedLaw =
 /// that touch only disc i's entries in iteration i, and they end without a barrier: the driver
 /// places the barriers where it reads other discs. Rotations are integrated only when `p` is
 /// `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
-/// started with the jerk (Gear); `S::increments_are_dt_velocity` true where predict stores
-/// exactly dr = dt v and dtheta = dt w of the velocities it leaves (the kick-drift steppers):
-/// the contact kernel then takes dt w from the disc's record instead of loading dtheta.
+/// started with the jerk (Gear); `S::increments_are_dt_velocity` true where the step's
+/// displacement and rotation are exactly dr = dt v and dtheta = dt w of the velocities predict
+/// leaves (the kick-drift steppers): predict then stores neither, and the contact kernel forms
+/// dt (v_j - v_i) and dt w itself. Otherwise predict stores them in `angular.dr`, `dtheta`.
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {

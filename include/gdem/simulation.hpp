@@ -204,6 +204,9 @@ class Simulation {
                      pair_mass_.size() == m && pair_sqrt_mass_.size() == m,
                  "pair_j", "the pair arrays must have the same length");
       for (std::size_t k = 0; k < m; ++k)
+        ar.require(unit_image(pairs_.shift[k]), "pair_shift",
+                   "pair " + std::to_string(k) + " has an image shift outside {-1, 0, 1}");
+      for (std::size_t k = 0; k < m; ++k)
         ar.require(pairs_.i[k] < pairs_.j[k] && pairs_.j[k] < p_.size() &&
                        (k == 0 || pairs_.i[k - 1] < pairs_.i[k] ||
                         (pairs_.i[k - 1] == pairs_.i[k] && pairs_.j[k - 1] < pairs_.j[k])),
@@ -444,10 +447,26 @@ class Simulation {
   }
   // The index that gathers the pair forces onto the discs (built with the list; after a
   // checkpoint is loaded, here).
+  // With it, each entry's image shift as one byte (what the kernel reads instead of the
+  // shift's 16: a list entry is read every step).
   void prepare_gather() {
     if (gather_.valid) return;
     gather_.build(pairs_, p_.size());
     if constexpr (rotating) pair_ft_.resize(pairs_.size());
+    pair_image_.resize(pairs_.size());
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+      const Vec2& sh = pairs_.shift[k];
+      if (!unit_image(sh))
+        throw std::logic_error("simulation: the search gave pair " + std::to_string(k) +
+                               " an image shift outside {-1, 0, 1} (positions are wrapped)");
+      pair_image_[k] = std::uint8_t(int(sh.x() + 1.0) | int(sh.y() + 1.0) << 2);
+    }
+  }
+  // Whether both components of an image shift are -1, 0 or 1: the searches see wrapped
+  // positions, |s_j - s_i| < 1, so the nearest image is at most one cell away.
+  static bool unit_image(const Vec2& sh) {
+    const auto unit = [](double x) { return x == -1.0 || x == 0.0 || x == 1.0; };
+    return unit(sh.x()) && unit(sh.y());
   }
 
   // The u-th of nt blocks of the pair list. Blocks start at multiples of the lane count:
@@ -605,6 +624,10 @@ class Simulation {
   // written once per force evaluation: a lane group then loads 8 records whole and
   // transposes them (simd::transpose8) instead of assembling 8 fields lane by lane.
   static constexpr bool packed_records = vectorised && simd::transposes;
+  // Whether the step's displacement dr and rotation dtheta are dt v and dt w of the velocities
+  // the kernel reads (the stepper's trait, gdem::Stepper): the kernel then takes dt times the
+  // relative velocity and the spins, and the stepper stores neither (nor does a record).
+  static constexpr bool increments_from_velocity = IncrementsFromVelocity<Step>;
   struct alignas(64) DiscRecord {
     double x[8];
   };
@@ -618,9 +641,11 @@ class Simulation {
     void operator()([[maybe_unused]] std::size_t i) const {
       if constexpr (packed_records) {
         static constexpr double none[2] = {0.0, 0.0};
-        if constexpr (rotating)
+        if constexpr (rotating && !increments_from_velocity)
           simd::store_record(s[i].data(), v[i].data(), radius[i], omega[i], dr[i].data(),
                              records[i].x);
+        else if constexpr (rotating)
+          simd::store_record(s[i].data(), v[i].data(), radius[i], omega[i], none, records[i].x);
         else
           simd::store_record(s[i].data(), v[i].data(), radius[i], 0.0, none, records[i].x);
       }
@@ -647,7 +672,8 @@ class Simulation {
     Law law;
     double h00, h01, h10, h11, l00, l01, l10, l11, step;
     const std::uint32_t *pi, *pj;
-    const double *shift, *s, *v, *radius, *m_ij, *sqrt_m_ij;
+    const std::uint8_t* image;  // each entry's shift: (x + 1) | (y + 1) << 2
+    const double *s, *v, *radius, *m_ij, *sqrt_m_ij;
     const double *omega, *dr, *dtheta;  // rotating scenes only
     History* hist;                      // laws with history only
     const DiscRecord* records;          // packed_records only
@@ -676,8 +702,10 @@ class Simulation {
       d.r = gather<T>(w.radius, idx, k, 1, 0);
       if constexpr (rotating) {
         d.w = gather<T>(w.omega, idx, k, 1, 0);
-        d.drx = gather<T>(w.dr, idx, k, 2, 0);
-        d.dry = gather<T>(w.dr, idx, k, 2, 1);
+        if constexpr (!increments_from_velocity) {
+          d.drx = gather<T>(w.dr, idx, k, 2, 0);
+          d.dry = gather<T>(w.dr, idx, k, 2, 1);
+        }
       }
     }
     return d;
@@ -766,10 +794,6 @@ class Simulation {
     }
   }
 
-  // Whether the step's rotation dtheta is dt w of the spin the kernel reads (the stepper's
-  // trait, gdem::Stepper): dt w is then one product per lane instead of a gather per end.
-  static constexpr bool increments_from_velocity = IncrementsFromVelocity<Step>;
-
   // Entries k, k+1, ... (one per lane of T).
   template <class T, bool Advance>
   [[gnu::always_inline]] static inline LaneOut<T> evaluate_lanes(const KernelView& w,
@@ -779,10 +803,15 @@ class Simulation {
     const DiscLanes<T> a = load_discs<T>(w, w.pi, k), b = load_discs<T>(w, w.pj, k);
     T shift_x, shift_y;
     if constexpr (simd::is_vector<T> && simd::transposes) {
-      simd::deinterleave8(w.shift + 2 * k, shift_x, shift_y);
+      simd::image_shift8(w.image + k, shift_x, shift_y);
+    } else if constexpr (simd::is_vector<T>) {
+      for (std::size_t l = 0; l < simd::width; ++l) {
+        shift_x[l] = double(w.image[k + l] & 3) - 1.0;
+        shift_y[l] = double(w.image[k + l] >> 2) - 1.0;
+      }
     } else {
-      shift_x = entries<T>(w.shift, k, 2, 0);
-      shift_y = entries<T>(w.shift, k, 2, 1);
+      shift_x = double(w.image[k] & 3) - 1.0;
+      shift_y = double(w.image[k] >> 2) - 1.0;
     }
     const T dsx = b.sx - a.sx + shift_x, dsy = b.sy - a.sy + shift_y;
     const T rx = w.h00 * dsx + w.h01 * dsy, ry = w.h10 * dsx + w.h11 * dsy;
@@ -815,10 +844,17 @@ class Simulation {
       if constexpr (Advance) {
         // Relative displacement over the step, projected on t at mid-step (midpoint rule
         // for the turning contact frame).
-        T dux = b.drx - a.drx, duy = b.dry - a.dry;
-        if constexpr (Cell::deforming) {
-          dux += w.step * (w.l00 * rx + w.l01 * ry);
-          duy += w.step * (w.l10 * rx + w.l11 * ry);
+        T dux, duy;
+        if constexpr (increments_from_velocity) {  // dr = dt v: dt times the relative velocity
+          dux = w.step * vrx;
+          duy = w.step * vry;
+        } else {
+          dux = b.drx - a.drx;
+          duy = b.dry - a.dry;
+          if constexpr (Cell::deforming) {
+            dux += w.step * (w.l00 * rx + w.l01 * ry);
+            duy += w.step * (w.l10 * rx + w.l11 * ry);
+          }
         }
         const T mx = rx - 0.5 * dux, my = ry - 0.5 * duy;
         const T mid2 = mx * mx + my * my;
@@ -909,7 +945,7 @@ class Simulation {
                  step,
                  pairs_.i.data(),
                  pairs_.j.data(),
-                 doubles(pairs_.shift),
+                 pair_image_.data(),
                  doubles(p_.s),
                  doubles(p_.v),
                  p_.radius.data(),
@@ -984,6 +1020,7 @@ class Simulation {
   [[no_unique_address]] HistoryStore new_history_{};
   std::vector<DiscRecord> records_;  ///< packed_records: the discs' kinematics, per evaluation
   std::vector<Vec2> pair_force_;
+  std::vector<std::uint8_t> pair_image_;  ///< each entry's image shift, coded (prepare_gather)
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   int threads_ = 1;
   std::vector<ContactSums> sums_ = std::vector<ContactSums>(1);  ///< per thread of the team

@@ -153,13 +153,20 @@ BOOST_AUTO_TEST_CASE(simple_shear_to_gamma_5_remaps_without_losing_a_contact_or_
       if (gap <= 0.0) continue;
       const auto f = fn.find({i, j});
       const double u = sim.history()[k].u;
-      // |slip| <= |relative displacement| + R_i |dtheta_i| + R_j |dtheta_j| over the step
-      const Vec2 du =
-          q.angular.dr[j] - q.angular.dr[i] + sim.dt() * sim.cell().velocity_gradient() * r;
-      m[{i, j}] = {u, gap / std::min(q.radius[i], q.radius[j]), f != fn.end(),
-                   f != fn.end() && kt * std::abs(u) >= (1.0 - 1e-9) * mu * f->second,
-                   du.norm() + q.radius[i] * std::abs(q.angular.dtheta[i]) +
-                       q.radius[j] * std::abs(q.angular.dtheta[j])};
+      // |slip| <= |relative displacement| + R_i |dtheta_i| + R_j |dtheta_j| over the step,
+      // dt times velocity Verlet's half-step velocities (recovered from the end-of-step ones)
+      const double dt = sim.dt();
+      const auto half_v = [&](std::uint32_t d) {
+        return q.v[d] - 0.5 * dt * q.inv_mass[d] * q.f[d];
+      };
+      const auto half_w = [&](std::uint32_t d) {
+        return q.angular.omega[d] - 0.5 * dt * q.angular.inv_inertia[d] * q.angular.torque[d];
+      };
+      const Vec2 du = dt * (half_v(j) - half_v(i) + sim.cell().velocity_gradient() * r);
+      m[{i, j}] = {
+          u, gap / std::min(q.radius[i], q.radius[j]), f != fn.end(),
+          f != fn.end() && kt * std::abs(u) >= (1.0 - 1e-9) * mu * f->second,
+          du.norm() + dt * (q.radius[i] * std::abs(half_w(i)) + q.radius[j] * std::abs(half_w(j)))};
     }
     return m;
   };

@@ -118,10 +118,11 @@ struct NoDiscHook {
 };
 
 /// The kick and drift of the kick-drift steppers in one pass over the discs:
-///   v += tau F/m,  w += tau T/I,  s += h^-1 dt v,
-/// and, in a rotating scene, the step's displacement dr = dt v and rotation dtheta = dt w
-/// (the slip of its tangential springs). tau = 0 is a drift alone. `after(i)` is called once
-/// disc i is done (the driver's per-disc work fused into the pass); no closing barrier.
+///   v += tau F/m,  w += tau T/I,  s += h^-1 dt v.
+/// The step's displacement and rotation are dt v and dt w of the velocities it leaves (the
+/// slip of the tangential springs: the contact kernel forms them, `angular.dr` and `dtheta`
+/// are not written). tau = 0 is a drift alone. `after(i)` is called once disc i is done (the
+/// driver's per-disc work fused into the pass); no closing barrier.
 template <bool R, class After = NoDiscHook>
 void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {}) {
   const Mat2 m = h_inv * dt;
@@ -135,8 +136,6 @@ void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After
       const auto& a = d.angular;
       const double w = a.omega[i] + tau * a.inv_inertia[i] * a.torque[i];
       a.omega[i] = w;
-      a.dr[i] = dt * v;
-      a.dtheta[i] = dt * w;
     }
     after(i);
   }

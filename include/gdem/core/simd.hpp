@@ -148,11 +148,14 @@ inline Doubles gather8(const double* base, const std::uint32_t* idx, std::size_t
   return Doubles(_mm512_mask_insertf64x4(low, 0xff, low, hi, 1));
 }
 
-/// Lanes of an interleaved pair array (x0 y0 x1 y1 ...): two loads and two permutations.
-inline void deinterleave8(const double* xy, Doubles& x, Doubles& y) {
-  const __m512d a = _mm512_loadu_pd(xy), b = _mm512_loadu_pd(xy + 8);
-  x = Doubles(_mm512_permutex2var_pd(a, _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0), b));
-  y = Doubles(_mm512_permutex2var_pd(a, _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1), b));
+/// The image shifts of 8 entries from their byte codes, (x + 1) | (y + 1) << 2.
+inline void image_shift8(const std::uint8_t* code, Doubles& x, Doubles& y) {
+  std::uint64_t c8;
+  __builtin_memcpy(&c8, code, sizeof c8);
+  const __m256i c = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(static_cast<long long>(c8)));
+  const __m256i one = _mm256_set1_epi32(1);
+  x = Doubles(_mm512_cvtepi32_pd(_mm256_sub_epi32(_mm256_and_si256(c, _mm256_set1_epi32(3)), one)));
+  y = Doubles(_mm512_cvtepi32_pd(_mm256_sub_epi32(_mm256_srli_epi32(c, 2), one)));
 }
 
 /// x, y lanes written interleaved (x0 y0 x1 y1 ...) to 16 doubles.
@@ -188,7 +191,7 @@ Doubles gather8(A&&...);
 template <class... A>
 void store_record(A&&...);
 template <class... A>
-void deinterleave8(A&&...);
+void image_shift8(A&&...);
 template <class... A>
 void store_interleaved8(A&&...);
 #endif
