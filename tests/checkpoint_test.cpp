@@ -19,8 +19,8 @@ namespace {
 // A dense, moving frictional sample in simple shear at constant sigma_yy (every kind of
 // state: spins, springs, cell rates, remaps, Verlet-list references).
 template <class Step>
-auto sheared_sample() {
-  auto p = test::random_discs<true>(100, 0.4, 0.6, 11, 0.05);
+auto sheared_sample(std::size_t n = 100) {
+  auto p = test::random_discs<true>(n, 0.4, 0.6, 11, 0.05);
   const double side = test::side_for_void_ratio(p, 0.2);
   contact::LinearFrictional law({{1e4, 0.5}, {1.0, 0.5, 0.0}});
   cell::Controlled cell(test::square(side), cell::Control::simple_shear(0.05, 200.0, 5.0));
@@ -128,17 +128,17 @@ BOOST_AUTO_TEST_CASE(simulations_run_side_by_side_in_the_callers_threads_run_as_
   }
 }
 
-BOOST_AUTO_TEST_CASE(threaded_runs_repeat_bit_for_bit_and_agree_with_one_thread) {
-  // Threads (OpenMP builds): the same thread count gives the same trajectory, bit for bit,
+BOOST_AUTO_TEST_CASE(threaded_runs_are_the_one_thread_run_bit_for_bit) {
+  // Threads (OpenMP builds): any thread count gives the one-thread trajectory, bit for bit,
   // whatever the timing. Each disc's force is gathered from its list entries in list order,
-  // and every entry is evaluated in the same lane group whatever the team, so one thread and
-  // any team size give the same forces. (The cell's stress control sees the virial summed in
-  // thread order: the trajectories of different team sizes part later.)
+  // every entry is evaluated in the same lane group whatever the team, and the virial that
+  // the cell's stress control sees is the sum of fixed chunks' sums in list order. (A sheared
+  // sample large enough for several chunks per thread of the largest team.)
   using Step = integrate::VelocityVerlet;
-  auto serial = sheared_sample<Step>();
+  auto serial = sheared_sample<Step>(800);
   BOOST_CHECK_THROW(serial.set_threads(0), std::invalid_argument);
 #ifdef _OPENMP
-  auto a = sheared_sample<Step>(), b = sheared_sample<Step>(), c = sheared_sample<Step>();
+  auto a = sheared_sample<Step>(800), b = sheared_sample<Step>(800), c = sheared_sample<Step>(800);
   a.set_threads(2);
   b.set_threads(2);
   c.set_threads(3);
@@ -153,11 +153,13 @@ BOOST_AUTO_TEST_CASE(threaded_runs_repeat_bit_for_bit_and_agree_with_one_thread)
     BOOST_TEST_REQUIRE(a.particles().angular.torque[i] == serial.particles().angular.torque[i]);
   }
   for (int round = 0; round < 3; ++round) {
-    a.run(1000);
-    b.run(1000);
+    for (auto* sim : {&a, &b, &c, &serial}) sim->run(1000);
     require_identical(a, b);
+    require_identical(a, c);
+    require_identical(a, serial);
   }
-  BOOST_TEST(a.pairs().size() > 200u);  // a dense sample, many contacts per thread
+  BOOST_TEST(a.pairs().size() > 3u * 3u * 128u);  // at least 3 chunks per thread of 3
+  BOOST_TEST(a.cell().accumulated_strain()(0, 1) > 0.0);
 #else
   BOOST_CHECK_THROW(serial.set_threads(2), std::invalid_argument);
   BOOST_TEST_MESSAGE("built without OpenMP: one thread only");

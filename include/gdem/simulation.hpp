@@ -237,7 +237,8 @@ class Simulation {
   /// the rebuild test and the contact loop split in fixed blocks (steps_in_team). The trajectory
   /// never depends on timing: each thread evaluates a fixed block of the pair list, each disc's
   /// force is gathered from its entries in list order (the same for any team size) and the
-  /// virial's blocks are added in order (the cell's trajectory depends on the count). Put the
+  /// virial is the sum, in list order, of fixed chunks' sums: the trajectory, the cell's too, is
+  /// the same for any thread count, bit for bit. Put the
   /// discs in spatial order (protocol::spatial_order) first: a team shares only the discs at
   /// the edges of its blocks then.
   void set_threads(int n) {
@@ -453,6 +454,7 @@ class Simulation {
     if (gather_.valid) return;
     gather_.build(pairs_, p_.size());
     if constexpr (rotating) pair_ft_.resize(pairs_.size());
+    chunk_virial_.resize((pairs_.size() + virial_chunk - 1) / virial_chunk);
     pair_image_.resize(pairs_.size());
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
       const Vec2& sh = pairs_.shift[k];
@@ -469,12 +471,17 @@ class Simulation {
     return unit(sh.x()) && unit(sh.y());
   }
 
-  // The u-th of nt blocks of the pair list. Blocks start at multiples of the lane count:
-  // every entry is then evaluated in the same lane group, or the same scalar tail, as by one
-  // thread (with AVX-512 a lane's 1/sqrt is not the scalar one).
+  // The u-th of nt blocks of the pair list. Blocks start at chunk boundaries (multiples of the
+  // lane count): every entry is then evaluated in the same lane group, or the same scalar
+  // tail, as by one thread (with AVX-512 a lane's 1/sqrt is not the scalar one), and every
+  // chunk's virial is summed whole by one thread.
   std::size_t block_start(std::size_t u, std::size_t nt) const {
-    return u == nt ? pairs_.size() : pairs_.size() * u / nt / lanes * lanes;
+    return u == nt ? pairs_.size() : pairs_.size() * u / nt / virial_chunk * virial_chunk;
   }
+  // Entries per chunk of the pair list whose virial is summed on its own (a few groups of
+  // lanes: the team's blocks are whole chunks, so a chunk is also the finest balance).
+  static constexpr std::size_t virial_chunk = 128;
+  static_assert(virial_chunk % simd::width == 0);
 
   // A force evaluation by every thread of a team (or by the one thread alone). Thread t
   // evaluates the t-th block of the pair list, storing each pair's force (and tangential
@@ -570,24 +577,29 @@ class Simulation {
     return false;
   }
 
-  // After a team's contacts: the virial and the deepest contact, in thread order.
+  // After a team's contacts: the virial, the sum of the chunks' in list order (whatever the
+  // team), and the deepest contact, the first in list order of the deepest.
   void finish_forces(std::size_t team) {
-    Mat2 virial = Mat2::Zero();
     DeepestContact deepest;
     for (std::size_t u = 0; u < team; ++u) {
       const ContactSums& a = sums_[u];
       if (a.coincident) throw_coincident(a.ci, a.cj);
-      virial += a.virial;
       if (a.deepest.ratio > deepest.ratio) deepest = a.deepest;
     }
-    contact_virial_ = virial;
+    double xx = 0.0, xy = 0.0, yx = 0.0, yy = 0.0;
+    for (const auto& c : chunk_virial_) {
+      xx += c[0];
+      xy += c[1];
+      yx += c[2];
+      yy += c[3];
+    }
+    contact_virial_ << xx, xy, yx, yy;
     deepest_ = deepest;
   }
 
-  // What one kernel call sums besides the pairs' forces: the virial, the deepest contact,
-  // and a coincident pair if one was met (thrown after the loop, outside threads).
+  // What one kernel call finds besides the pairs' forces and the chunks' virials: the deepest
+  // contact, and a coincident pair if one was met (thrown after the loop, outside threads).
   struct ContactSums {
-    Mat2 virial = Mat2::Zero();
     DeepestContact deepest{};
     bool coincident = false;
     std::size_t ci = 0, cj = 0;
@@ -966,18 +978,24 @@ class Simulation {
     double* pft = nullptr;
     if constexpr (rotating) pft = pair_ft_.data();
     DeepestContact deepest;
-    KernelSums<Lanes> vector_sums;
-    KernelSums<double> tail_sums;
-    std::size_t k = k0;
-    if constexpr (vectorised)
-      for (; k + lanes <= k1; k += lanes)
-        take_lanes<Lanes, Advance>(w, k, pf, pft, vector_sums, deepest);
-    for (; k < k1; ++k) take_lanes<double, Advance>(w, k, pf, pft, tail_sums, deepest);
-    acc.virial << simd::sum(vector_sums.vxx) + tail_sums.vxx,
-        simd::sum(vector_sums.vxy) + tail_sums.vxy, simd::sum(vector_sums.vyx) + tail_sums.vyx,
-        simd::sum(vector_sums.vyy) + tail_sums.vyy;
+    double undefined = 0.0;
+    for (std::size_t c0 = k0; c0 < k1; c0 += virial_chunk) {  // (k0: a chunk's start)
+      const std::size_t c1 = std::min(c0 + virial_chunk, k1);
+      KernelSums<Lanes> vector_sums;
+      KernelSums<double> tail_sums;
+      std::size_t k = c0;
+      if constexpr (vectorised)
+        for (; k + lanes <= c1; k += lanes)
+          take_lanes<Lanes, Advance>(w, k, pf, pft, vector_sums, deepest);
+      for (; k < c1; ++k) take_lanes<double, Advance>(w, k, pf, pft, tail_sums, deepest);
+      chunk_virial_[c0 / virial_chunk] = {simd::sum(vector_sums.vxx) + tail_sums.vxx,
+                                          simd::sum(vector_sums.vxy) + tail_sums.vxy,
+                                          simd::sum(vector_sums.vyx) + tail_sums.vyx,
+                                          simd::sum(vector_sums.vyy) + tail_sums.vyy};
+      undefined += simd::sum(vector_sums.undefined) + tail_sums.undefined;
+    }
     acc.deepest = deepest;
-    if (simd::sum(vector_sums.undefined) + tail_sums.undefined > 0.0) {
+    if (undefined > 0.0) {
       for (std::size_t e = k0; e < k1; ++e) {
         const auto i = pairs_.i[e], j = pairs_.j[e];
         const double d2 = (h * (p_.s[j] - p_.s[i] + pairs_.shift[e])).squaredNorm();
@@ -1028,6 +1046,7 @@ class Simulation {
   /// each entry's tangential force (rotating scenes), and the index that gathers the entries
   std::conditional_t<rotating, std::vector<double>, detail::NoStorage> pair_ft_;
   PairGather gather_;
+  std::vector<std::array<double, 4>> chunk_virial_;  ///< each chunk's virial, xx xy yx yy
   Mat2 contact_virial_ = Mat2::Zero();
   DeepestContact deepest_;
   double dt_;

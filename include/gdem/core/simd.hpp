@@ -154,8 +154,9 @@ inline void image_shift8(const std::uint8_t* code, Doubles& x, Doubles& y) {
   __builtin_memcpy(&c8, code, sizeof c8);
   const __m256i c = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(static_cast<long long>(c8)));
   const __m256i one = _mm256_set1_epi32(1);
-  x = Doubles(_mm512_cvtepi32_pd(_mm256_sub_epi32(_mm256_and_si256(c, _mm256_set1_epi32(3)), one)));
-  y = Doubles(_mm512_cvtepi32_pd(_mm256_sub_epi32(_mm256_srli_epi32(c, 2), one)));
+  x = Doubles(_mm512_maskz_cvtepi32_pd(
+      0xff, _mm256_sub_epi32(_mm256_and_si256(c, _mm256_set1_epi32(3)), one)));
+  y = Doubles(_mm512_maskz_cvtepi32_pd(0xff, _mm256_sub_epi32(_mm256_srli_epi32(c, 2), one)));
 }
 
 /// x, y lanes written interleaved (x0 y0 x1 y1 ...) to 16 doubles.
