@@ -806,6 +806,10 @@ class Simulation {
     }
   }
 
+  // An image shift's component from its two bits of the entry's code (a load: cheaper than a
+  // conversion from integer in the lane-by-lane path).
+  static constexpr double unit_offset[4] = {-1.0, 0.0, 1.0, 0.0};
+
   // Entries k, k+1, ... (one per lane of T).
   template <class T, bool Advance>
   [[gnu::always_inline]] static inline LaneOut<T> evaluate_lanes(const KernelView& w,
@@ -818,12 +822,12 @@ class Simulation {
       simd::image_shift8(w.image + k, shift_x, shift_y);
     } else if constexpr (simd::is_vector<T>) {
       for (std::size_t l = 0; l < simd::width; ++l) {
-        shift_x[l] = double(w.image[k + l] & 3) - 1.0;
-        shift_y[l] = double(w.image[k + l] >> 2) - 1.0;
+        shift_x[l] = unit_offset[w.image[k + l] & 3];
+        shift_y[l] = unit_offset[w.image[k + l] >> 2];
       }
     } else {
-      shift_x = double(w.image[k] & 3) - 1.0;
-      shift_y = double(w.image[k] >> 2) - 1.0;
+      shift_x = unit_offset[w.image[k] & 3];
+      shift_y = unit_offset[w.image[k] >> 2];
     }
     const T dsx = b.sx - a.sx + shift_x, dsy = b.sy - a.sy + shift_y;
     const T rx = w.h00 * dsx + w.h01 * dsy, ry = w.h10 * dsx + w.h11 * dsy;
@@ -988,10 +992,9 @@ class Simulation {
         for (; k + lanes <= c1; k += lanes)
           take_lanes<Lanes, Advance>(w, k, pf, pft, vector_sums, deepest);
       for (; k < c1; ++k) take_lanes<double, Advance>(w, k, pf, pft, tail_sums, deepest);
-      chunk_virial_[c0 / virial_chunk] = {simd::sum(vector_sums.vxx) + tail_sums.vxx,
-                                          simd::sum(vector_sums.vxy) + tail_sums.vxy,
-                                          simd::sum(vector_sums.vyx) + tail_sums.vyx,
-                                          simd::sum(vector_sums.vyy) + tail_sums.vyy};
+      chunk_virial_[c0 / virial_chunk] = {
+          simd::sum(vector_sums.vxx) + tail_sums.vxx, simd::sum(vector_sums.vxy) + tail_sums.vxy,
+          simd::sum(vector_sums.vyx) + tail_sums.vyx, simd::sum(vector_sums.vyy) + tail_sums.vyy};
       undefined += simd::sum(vector_sums.undefined) + tail_sums.undefined;
     }
     acc.deepest = deepest;
