@@ -237,10 +237,10 @@ class Simulation {
   /// the rebuild test and the contact loop split in fixed blocks (steps_in_team). The trajectory
   /// never depends on timing: each thread evaluates a fixed block of the pair list, each disc's
   /// force is gathered from its entries in list order (the same for any team size) and the
-  /// virial is the sum, in list order, of fixed chunks' sums: the trajectory, the cell's too, is
-  /// the same for any thread count, bit for bit. Put the
-  /// discs in spatial order (protocol::spatial_order) first: a team shares only the discs at
-  /// the edges of its blocks then.
+  /// virial is the sum, in list order, of fixed chunks' sums: the trajectory, the cell's too,
+  /// is the same for any thread count, bit for bit. Put the discs in spatial order
+  /// (protocol::spatial_order) first: a team shares only the discs at the edges of its blocks
+  /// then.
   void set_threads(int n) {
     if (n < 1) throw std::invalid_argument("simulation: threads must be at least 1");
     if (n > 1 && !parallel::available)
@@ -446,10 +446,10 @@ class Simulation {
     if (sums_.size() < std::size_t(threads_)) sums_.resize(std::size_t(threads_));
     if constexpr (requires { search_.prepare_team(threads_); }) search_.prepare_team(threads_);
   }
-  // The index that gathers the pair forces onto the discs (built with the list; after a
-  // checkpoint is loaded, here).
-  // With it, each entry's image shift as one byte (what the kernel reads instead of the
-  // shift's 16: a list entry is read every step).
+  // What is derived from the pair list (built with the list; after a checkpoint is loaded,
+  // here): the index that gathers the pair forces onto the discs, the chunks' virial slots,
+  // and each entry's image shift as one byte (what the kernel reads in place of the shift's
+  // 16: a list entry is read every step).
   void prepare_gather() {
     if (gather_.valid) return;
     gather_.build(pairs_, p_.size());
