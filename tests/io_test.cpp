@@ -123,6 +123,9 @@ BOOST_AUTO_TEST_CASE(bad_lammps_data_is_refused_with_file_and_line) {
   expect_error("title\n\n1 atoms\n0 4 xlo xhi\n0 4 ylo yhi\n\nAtoms # atomic\n\n1 1 0 0 0\n",
                "test.data:7", "sphere");
   expect_error("title\n\n1 atoms\n1 bonds\n", "test.data:4", "not understood");
+  expect_error(
+      "title\n\n78020106 atoms\n0 4 xlo xhi\n0 4 ylo yhi\n\nAtoms # sphere\n\n1 1 1 1 0 0 0\n",
+      "test.data", "lines follow the header");  // (nothing allocated for 7.8e7)
 }
 
 BOOST_AUTO_TEST_CASE(vtk_snapshots_hold_every_disc_and_contact) {

@@ -149,6 +149,11 @@ inline State parse_lammps_data(std::istream& in, const std::string& name) {
   if (!have_n) throw io::InputError(name, "no \"N atoms\" line in the header");
   if (!(lx > 0.0) || !(ly > 0.0))
     throw io::InputError(name, "needs \"xlo xhi\" and \"ylo yhi\" lines with hi > lo");
+  // every atom is a row of the Atoms section: a count beyond the lines that follow is refused
+  // before anything is allocated for it
+  if (n > lines.size() - k)
+    throw io::InputError(name, std::to_string(n) + " atoms declared, but only " +
+                                   std::to_string(lines.size() - k) + " lines follow the header");
   State st;
   st.h << lx, xy, 0.0, ly;
   const Mat2 hi = st.h.inverse();
