@@ -33,10 +33,10 @@ static_assert(VectorisedLaw<contact::LinearFrictional>);
 static_assert(VectorisedLaw<contact::LinearFrictionless>);
 static_assert(ContactLaw<ScalarFrictional> && !VectorisedLaw<ScalarFrictional>);
 
-contact::LinearFrictional frictional() {
+contact::LinearFrictional frictional(double zeta_t = 0.0) {
   contact::LinearFrictional::Params p;
   p.normal = {1e4, 0.7};
-  p.tangential = {1.0, 0.5, 0.0};
+  p.tangential = {1.0, 0.5, zeta_t};
   return contact::LinearFrictional(p);
 }
 
@@ -44,7 +44,7 @@ contact::LinearFrictional frictional() {
 // cell sheared by 0.2 and deformed at a constant rate, so that every term of the kernel (the
 // affine velocity, the image shifts, rotation, sliding and sticking springs, separating
 // pairs) is exercised, and the list length is not a multiple of any vector width.
-template <class Law>
+template <class Step = integrate::VelocityVerlet, class Law>
 auto sheared_sim(Law law) {
   const double l = std::sqrt(400 * pi * 0.25 * 1.04 / 0.9);
   auto p = random_discs<true>(400, 0.4, 0.6, 7, 0.5);
@@ -52,19 +52,21 @@ auto sheared_sim(Law law) {
   shear.velocity_gradient(0, 1) = 0.05;
   shear.mass = 1.0;
   cell::Controlled cell(sheared(l, 0.2), shear);
-  Simulation<Law, integrate::VelocityVerlet, cell::Controlled, search::VerletList> sim(
+  Simulation<Law, Step, cell::Controlled, search::VerletList> sim(
       std::move(law), cell, search::VerletList(0.1), std::move(p), 2e-4);
   return sim;
 }
 
-}  // namespace
-
-BOOST_AUTO_TEST_CASE(vector_lanes_match_one_contact_at_a_time) {
-  auto fast = sheared_sim(frictional());
-  auto slow = sheared_sim(ScalarFrictional{frictional()});
-  BOOST_TEST_MESSAGE("lanes per vector: " << simd::width << ", packed records: "
-                                          << (simd::transposes ? "yes" : "no")
-                                          << ", list entries: " << fast.pairs().size());
+// The kernel's two forms for a stepper: its increments dt v and dt w (kick-drift) or stored
+// (Gear: with AVX-512 its record holds dtheta, and the spins are gathered only for a law with
+// a tangential dashpot, zeta_t > 0, which reads the slip rate).
+template <class Step>
+void vector_lanes_match_scalar(double zeta_t) {
+  auto fast = sheared_sim<Step>(frictional(zeta_t));
+  auto slow = sheared_sim<Step>(ScalarFrictional{frictional(zeta_t)});
+  BOOST_TEST_MESSAGE("zeta_t " << zeta_t << ", lanes per vector: " << simd::width
+                               << ", packed records: " << (simd::transposes ? "yes" : "no")
+                               << ", list entries: " << fast.pairs().size());
   BOOST_TEST(fast.pairs().size() % 8 != 0);
   double worst_force = 0.0, worst_torque = 0.0, worst_history = 0.0, worst_position = 0.0;
   for (int step = 0; step < 200; ++step) {
@@ -98,6 +100,19 @@ BOOST_AUTO_TEST_CASE(vector_lanes_match_one_contact_at_a_time) {
              boost::test_tools::tolerance(1e-12));
   BOOST_TEST(fast.deepest_contact().i == slow.deepest_contact().i);
   BOOST_TEST(fast.deepest_contact().j == slow.deepest_contact().j);
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(vector_lanes_match_one_contact_at_a_time) {
+  BOOST_TEST(!reads_slip_rate(contact::NoTangential{}));
+  BOOST_TEST(!reads_slip_rate(frictional(0.0)));
+  BOOST_TEST(reads_slip_rate(frictional(0.3)));
+  BOOST_TEST(reads_slip_rate(ScalarFrictional{frictional(0.0)}));  // (no member: assumed)
+  vector_lanes_match_scalar<integrate::VelocityVerlet>(0.0);
+  vector_lanes_match_scalar<integrate::VelocityVerlet>(0.3);
+  vector_lanes_match_scalar<integrate::Gear3>(0.0);
+  vector_lanes_match_scalar<integrate::Gear3>(0.3);
 }
 
 BOOST_AUTO_TEST_CASE(coincident_discs_are_refused_by_the_vector_path) {

@@ -43,6 +43,11 @@ static_assert(sizeof(Particles<false>) + sizeof(AngularState<true>) <= sizeof(Pa
 static_assert(std::is_empty_v<decltype(integrate::Gear3::Data<false>::angular)>);
 static_assert(sizeof(integrate::Gear3::Data<false>) < sizeof(integrate::Gear3::Data<true>));
 static_assert(std::is_empty_v<integrate::VelocityVerlet::Data<true>>);
+// the step's increments (the springs' slip) stored only by a stepper that cannot give them as
+// dt v and dt w: a kick-drift scene carries no such arrays
+static_assert(!StoresIncrements<integrate::VelocityVerlet> &&
+              !StoresIncrements<integrate::SymplecticEuler> && StoresIncrements<integrate::Gear3>);
+static_assert(sizeof(AngularState<true>) == 3 * sizeof(std::vector<double>));
 static_assert(std::is_empty_v<integrate::SymplecticEuler::Data<true>>);
 
 // A frictional scene has both.
@@ -151,9 +156,10 @@ void check_hooks() {
   for (std::size_t i = 0; i < n; ++i) {
     BOOST_TEST(calls[i] == 1);
     BOOST_TEST((s_seen[i] == q.s[i] && v_seen[i] == q.v[i] && p.s[i] == q.s[i]));
-    if constexpr (R)
-      BOOST_TEST((p.angular.omega[i] == q.angular.omega[i] && p.angular.dr[i] == q.angular.dr[i] &&
-                  p.angular.dtheta[i] == q.angular.dtheta[i]));
+    if constexpr (R) BOOST_TEST(p.angular.omega[i] == q.angular.omega[i]);
+    if constexpr (R && StoresIncrements<S>)
+      BOOST_TEST(
+          (d.angular.dr[i] == dq.angular.dr[i] && d.angular.dtheta[i] == dq.angular.dtheta[i]));
   }
 
   // correct: the hook supplies the new forces (the arrays hold NaN until it does)
@@ -208,8 +214,8 @@ bool increments_are_dt_velocity() {
     const Vec2 moved = p.s[i] - s0[i];
     all = all && (moved - dt * p.v[i]).cwiseAbs().maxCoeff() <= 1e-15 * (1.0 + s0[i].norm());
     if constexpr (!IncrementsFromVelocity<S>) {
-      BOOST_TEST((p.angular.dr[i] - moved).norm() <= 1e-15 * (1.0 + s0[i].norm()));
-      rotations_differ += p.angular.dtheta[i] != dt * p.angular.omega[i];
+      BOOST_TEST((d.angular.dr[i] - moved).norm() <= 1e-15 * (1.0 + s0[i].norm()));
+      rotations_differ += d.angular.dtheta[i] != dt * p.angular.omega[i];
     }
   }
   if constexpr (!IncrementsFromVelocity<S>)  // (all but the discs with no torque)

@@ -31,7 +31,9 @@ namespace gdem {
 /// whole groups of pairs, touching or not, so such a law must return finite values for
 /// overlap < 0 and never throw. To
 /// re-evaluate forces without advancing time it passes a copy of the history and a zero
-/// slip, so no law needs to know about it.
+/// slip, so no law needs to know about it. Optional: `law.reads_slip_rate()`, false where
+/// `evaluate` does not read `kin.slip_rate` (no tangential dashpot, zeta_t = 0): the driver may
+/// then leave it 0 and skip the spins it is made of (without the member it always forms it).
 template <class L>
 concept ContactLaw =
     std::default_initializable<typename L::History> && std::copyable<typename L::History> &&
@@ -55,6 +57,15 @@ struct HistoryOf<L, T> {
 };
 template <class L, class T>
 using HistoryOfT = typename HistoryOf<L, T>::type;
+
+/// Whether a law (or a law's tangential slot) reads the slip rate (see ContactLaw).
+template <class L>
+bool reads_slip_rate(const L& law) {
+  if constexpr (requires { { law.reads_slip_rate() } -> std::convertible_to<bool>; })
+    return law.reads_slip_rate();
+  else
+    return true;
+}
 
 /// A contact law the driver can evaluate simd::width contacts at a time (its fast path):
 /// `L::template HistoryOf<T>` with History = HistoryOf<double> (made of T's, one per double of
@@ -83,9 +94,9 @@ concept VectorisedLaw =
 /// | `S::initialise(p, d, dt)`        | after the first force evaluation, before the first  |
 /// |                                  | step                                                |
 /// | `S::predict(p, d, dt, h_inv, f)` | moves the discs to t + dt (s += h^-1 dr); in a      |
-/// |                                  | rotating scene also stores dr and dtheta, from which |
-/// |                                  | the driver integrates the tangential slip; calls    |
-/// |                                  | f(i) once disc i is moved                           |
+/// |                                  | rotating scene also stores dr and dtheta (below),   |
+/// |                                  | from which the driver integrates the tangential     |
+/// |                                  | slip; calls f(i) once disc i is moved               |
 /// | `S::correct(p, d, dt, h_inv, f)` | ends the step with the new forces p.f (and torques): |
 /// |                                  | calls f(i) before it reads disc i's force or torque |
 ///
@@ -100,7 +111,9 @@ concept VectorisedLaw =
 /// started with the jerk (Gear); `S::increments_are_dt_velocity` true where the step's
 /// displacement and rotation are exactly dr = dt v and dtheta = dt w of the velocities predict
 /// leaves (the kick-drift steppers): predict then stores neither, and the contact kernel forms
-/// dt (v_j - v_i) and dt w itself. Otherwise predict stores them in `angular.dr`, `dtheta`.
+/// dt (v_j - v_i) and dt w itself. Otherwise predict stores them in its own rotating data,
+/// `d.angular.dr` and `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper does not
+/// need them carries no such arrays.
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {
@@ -114,6 +127,12 @@ concept Stepper = StepperFor<S, false> && StepperFor<S, true>;
 /// A stepper whose increments are dt times its velocities (see `S::increments_are_dt_velocity`).
 template <class S>
 concept IncrementsFromVelocity = requires { requires S::increments_are_dt_velocity; };
+/// Where a stepper keeps the increments it predicted (one per disc, rotating scenes).
+template <class S>
+concept StoresIncrements = requires(typename S::template Data<true>& d) {
+  { d.angular.dr.data() } -> std::same_as<Vec2*>;
+  { d.angular.dtheta.data() } -> std::same_as<double*>;
+};
 
 /// A periodic cell: the 2x2 matrix h whose columns are the cell vectors.
 ///

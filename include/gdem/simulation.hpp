@@ -83,6 +83,10 @@ class Simulation {
   /// difference of the forces along the current motion, r +- v dt + a dt^2/2 (the cell
   /// held still): starting it at zero would cost the scheme its order.
   void restart() {
+    if constexpr (rotating && !increments_from_velocity) {  // (read by the records from here)
+      step_data_.angular.dr.resize(p_.size(), Vec2::Zero());
+      step_data_.angular.dtheta.resize(p_.size(), 0.0);
+    }
     search_.invalidate();
     refresh_neighbours();
     compute_forces(0.0, cell_.h());
@@ -166,8 +170,6 @@ class Simulation {
     if constexpr (rotating) {
       ar("omega", p_.angular.omega);
       ar("torque", p_.angular.torque);
-      ar("dr", p_.angular.dr);
-      ar("dtheta", p_.angular.dtheta);
     }
     io::visit_member(ar, "stepper", step_data_);
     io::visit_member(ar, "cell", cell_);
@@ -327,8 +329,10 @@ class Simulation {
         if constexpr (rotating) {
           const double alpha = p_.angular.inv_inertia[i] * t0[i];
           p_.angular.omega[i] = w0[i] + e * alpha;
-          p_.angular.dr[i] = dr;
-          p_.angular.dtheta[i] = e * w0[i] + 0.5 * e * e * alpha;
+          if constexpr (!increments_from_velocity) {
+            step_data_.angular.dr[i] = dr;
+            step_data_.angular.dtheta[i] = e * w0[i] + 0.5 * e * e * alpha;
+          }
         }
       }
       compute_forces(e, cell_.h() + e * h_rate);
@@ -634,12 +638,16 @@ class Simulation {
 
   // With AVX-512 each disc's kinematics are also kept as one 64-byte record (s, v, R, w, dr),
   // written once per force evaluation: a lane group then loads 8 records whole and
-  // transposes them (simd::transpose8) instead of assembling 8 fields lane by lane.
+  // transposes them (simd::transpose8) instead of assembling 8 fields lane by lane. A stepper
+  // that stores its increments (Gear) has nine fields: its record holds dtheta in w's place,
+  // and the spins, which only the slip rate needs, are gathered where the law reads it.
   static constexpr bool packed_records = vectorised && simd::transposes;
   // Whether the step's displacement dr and rotation dtheta are dt v and dt w of the velocities
   // the kernel reads (the stepper's trait, gdem::Stepper): the kernel then takes dt times the
   // relative velocity and the spins, and the stepper stores neither (nor does a record).
   static constexpr bool increments_from_velocity = IncrementsFromVelocity<Step>;
+  static_assert(!rotating || increments_from_velocity || StoresIncrements<Step>,
+                "a stepper whose increments are not dt v must store them (gdem::Stepper)");
   struct alignas(64) DiscRecord {
     double x[8];
   };
@@ -647,14 +655,15 @@ class Simulation {
   struct RecordPack {
     const Vec2 *s, *v;
     const double* radius;
-    const double* omega;  // rotating scenes only
-    const Vec2* dr;       // rotating scenes only
+    const double* omega;   // rotating scenes only
+    const Vec2* dr;        // rotating scenes whose stepper stores increments
+    const double* dtheta;  // (the same)
     DiscRecord* records;
     void operator()([[maybe_unused]] std::size_t i) const {
       if constexpr (packed_records) {
         static constexpr double none[2] = {0.0, 0.0};
-        if constexpr (rotating && !increments_from_velocity)
-          simd::store_record(s[i].data(), v[i].data(), radius[i], omega[i], dr[i].data(),
+        if constexpr (rotating && !increments_from_velocity)  // (dtheta in the spin's place)
+          simd::store_record(s[i].data(), v[i].data(), radius[i], dtheta[i], dr[i].data(),
                              records[i].x);
         else if constexpr (rotating)
           simd::store_record(s[i].data(), v[i].data(), radius[i], omega[i], none, records[i].x);
@@ -664,10 +673,12 @@ class Simulation {
     }
   };
   RecordPack record_pack() {
-    RecordPack r{p_.s.data(), p_.v.data(), p_.radius.data(), nullptr, nullptr, records_.data()};
-    if constexpr (rotating) {
-      r.omega = p_.angular.omega.data();
-      r.dr = p_.angular.dr.data();
+    RecordPack r{p_.s.data(), p_.v.data(), p_.radius.data(), nullptr,
+                 nullptr,     nullptr,     records_.data()};
+    if constexpr (rotating) r.omega = p_.angular.omega.data();
+    if constexpr (rotating && !increments_from_velocity) {
+      r.dr = step_data_.angular.dr.data();
+      r.dtheta = step_data_.angular.dtheta.data();
     }
     return r;
   }
@@ -686,14 +697,18 @@ class Simulation {
     const std::uint32_t *pi, *pj;
     const std::uint8_t* image;  // each entry's shift: (x + 1) | (y + 1) << 2
     const double *s, *v, *radius, *m_ij, *sqrt_m_ij;
-    const double *omega, *dr, *dtheta;  // rotating scenes only
-    History* hist;                      // laws with history only
-    const DiscRecord* records;          // packed_records only
+    const double* omega;        // rotating scenes only
+    const double *dr, *dtheta;  // and a stepper that stores increments
+    History* hist;              // laws with history only
+    const DiscRecord* records;  // packed_records only
+    bool slip_rate;             // whether the law reads kin.slip_rate
   };
-  // One end of the pairs of a lane group: position, velocity, radius, spin, displacement.
+  // One end of the pairs of a lane group: position, velocity, radius, spin, displacement,
+  // rotation (the last three in rotating scenes; the increments where the stepper stores them;
+  // the spin, with AVX-512 and such a stepper, only once the kernel knows it needs it).
   template <class T>
   struct DiscLanes {
-    T sx, sy, vx, vy, r, w, drx, dry;
+    T sx, sy, vx, vy, r, w, drx, dry, dtheta;
   };
   template <class T>
   [[gnu::always_inline]] static inline DiscLanes<T> load_discs(const KernelView& w,
@@ -705,7 +720,10 @@ class Simulation {
       for (std::size_t l = 0; l < simd::width; ++l) rows[l] = w.records[idx[k + l]].x;
       T c[8];
       simd::transpose8(rows, c);
-      d = {c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]};
+      if constexpr (rotating && !increments_from_velocity)  // (dtheta in w's place)
+        d = {c[0], c[1], c[2], c[3], c[4], T{}, c[6], c[7], c[5]};
+      else
+        d = {c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], T{}};
     } else {
       d.sx = gather<T>(w.s, idx, k, 2, 0);
       d.sy = gather<T>(w.s, idx, k, 2, 1);
@@ -717,6 +735,7 @@ class Simulation {
         if constexpr (!increments_from_velocity) {
           d.drx = gather<T>(w.dr, idx, k, 2, 0);
           d.dry = gather<T>(w.dr, idx, k, 2, 1);
+          d.dtheta = gather<T>(w.dtheta, idx, k, 1, 0);
         }
       }
     }
@@ -816,7 +835,7 @@ class Simulation {
                                                                  std::size_t k) {
     using simd::select;
     const T zero{}, one = simd::broadcast<T>(1.0);
-    const DiscLanes<T> a = load_discs<T>(w, w.pi, k), b = load_discs<T>(w, w.pj, k);
+    DiscLanes<T> a = load_discs<T>(w, w.pi, k), b = load_discs<T>(w, w.pj, k);
     T shift_x, shift_y;
     if constexpr (simd::is_vector<T> && simd::transposes) {
       simd::image_shift8(w.image + k, shift_x, shift_y);
@@ -856,7 +875,15 @@ class Simulation {
     kin.sqrt_reduced_mass = entries<T>(w.sqrt_m_ij, k, 1, 0);
     [[maybe_unused]] const T tx = -ny, ty = nx;
     if constexpr (rotating) {
-      kin.slip_rate = vrx * tx + vry * ty - (ri * a.w + rj * b.w);
+      if constexpr (packed_records && simd::is_vector<T> && !increments_from_velocity) {
+        if (w.slip_rate) {  // (the spins are not in such a record)
+          a.w = gather<T>(w.omega, w.pi, k, 1, 0);
+          b.w = gather<T>(w.omega, w.pj, k, 1, 0);
+          kin.slip_rate = vrx * tx + vry * ty - (ri * a.w + rj * b.w);
+        }
+      } else {
+        kin.slip_rate = vrx * tx + vry * ty - (ri * a.w + rj * b.w);
+      }
       if constexpr (Advance) {
         // Relative displacement over the step, projected on t at mid-step (midpoint rule
         // for the turning contact frame).
@@ -880,8 +907,8 @@ class Simulation {
           dtheta_i = w.step * a.w;
           dtheta_j = w.step * b.w;
         } else {
-          dtheta_i = gather<T>(w.dtheta, w.pi, k, 1, 0);
-          dtheta_j = gather<T>(w.dtheta, w.pj, k, 1, 0);
+          dtheta_i = a.dtheta;
+          dtheta_j = b.dtheta;
         }
         kin.slip = (duy * mx - dux * my) * inv_mid - (ri * dtheta_i + rj * dtheta_j);
       }
@@ -971,11 +998,12 @@ class Simulation {
                  nullptr,
                  nullptr,
                  history_ptr(),
-                 records_.data()};
-    if constexpr (rotating) {
-      w.omega = p_.angular.omega.data();
-      w.dr = doubles(p_.angular.dr);
-      w.dtheta = p_.angular.dtheta.data();
+                 records_.data(),
+                 reads_slip_rate(law_)};
+    if constexpr (rotating) w.omega = p_.angular.omega.data();
+    if constexpr (rotating && !increments_from_velocity) {
+      w.dr = doubles(step_data_.angular.dr);
+      w.dtheta = step_data_.angular.dtheta.data();
     }
     // (the outputs' pointers taken once, as the hooks': ForceGather)
     double* const pf = doubles(pair_force_);

@@ -47,6 +47,8 @@ class Composite {
     return {fn, tangential_.force(k, fn, h)};
   }
   double friction_coefficient() const { return tangential_.mu(); }
+  /// (the normal slot reads the overlap rate only)
+  bool reads_slip_rate() const { return gdem::reads_slip_rate(tangential_); }
   double normal_stiffness() const { return normal_.stiffness(); }
   Params params() const { return {normal_.params(), tangential_.params()}; }
 

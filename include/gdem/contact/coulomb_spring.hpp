@@ -60,6 +60,7 @@ class CoulombSpring {
     return ft;
   }
   double mu() const { return p_.mu; }
+  bool reads_slip_rate() const { return p_.zeta_t > 0.0; }  ///< (the dashpot's only input)
   double stiffness() const { return kt_; }
   const Params& params() const { return p_; }
 

@@ -19,6 +19,7 @@ struct NoTangential {
     return T{};
   }
   double mu() const { return 0.0; }
+  bool reads_slip_rate() const { return false; }
   Params params() const { return {}; }
 };
 

@@ -13,6 +13,7 @@ struct ContactKinematicsOf {
   T overlap;       ///< h = R_i + R_j - |r_ij| > 0 (length)
   T overlap_rate;  ///< dh/dt = -v_rel . n (length / time), positive while approaching
   T slip_rate;     ///< v_rel . t (length / time); left 0 for laws without tangential force
+                   ///< and for those that do not read it (ContactLaw: reads_slip_rate)
   T reduced_mass;  ///< m_ij = m_i m_j / (m_i + m_j)
   /// Tangential relative displacement at the contact point over this step (length):
   /// t . (dr_j - dr_i + dt L r_ij) - (R_i dtheta_i + R_j dtheta_j), with dr, dtheta the

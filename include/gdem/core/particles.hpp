@@ -22,16 +22,10 @@ struct AngularState<true> {
   std::vector<double> omega;        ///< angular velocity (rad / time), counter-clockwise positive
   std::vector<double> torque;       ///< torque from contacts (force x length)
   std::vector<double> inv_inertia;  ///< 1 / (m R^2 / 2)
-  /// This step's displacement and rotation as the stepper predicted them: the tangential
-  /// springs integrate the slip from them (ContactKinematics::slip).
-  std::vector<Vec2> dr;
-  std::vector<double> dtheta;
   void resize(std::size_t n) {
     omega.resize(n, 0.0);
     torque.resize(n, 0.0);
     inv_inertia.resize(n, 0.0);
-    dr.resize(n, Vec2::Zero());
-    dtheta.resize(n, 0.0);
   }
 };
 
@@ -71,8 +65,6 @@ struct Particles {
       angular.omega.push_back(0.0);
       angular.torque.push_back(0.0);
       angular.inv_inertia.push_back(2.0 / (m * r * r));
-      angular.dr.push_back(Vec2::Zero());
-      angular.dtheta.push_back(0.0);
     }
   }
 };
@@ -87,11 +79,8 @@ struct AngularArrays<true> {
   explicit AngularArrays(Particles<true>& p)
       : omega(p.angular.omega.data()),
         torque(p.angular.torque.data()),
-        inv_inertia(p.angular.inv_inertia.data()),
-        dtheta(p.angular.dtheta.data()),
-        dr(p.angular.dr.data()) {}
-  double *omega, *torque, *inv_inertia, *dtheta;
-  Vec2* dr;
+        inv_inertia(p.angular.inv_inertia.data()) {}
+  double *omega, *torque, *inv_inertia;
 };
 
 /// The discs' arrays' data pointers for the steppers' loops, taken once per pass: read
@@ -120,9 +109,9 @@ struct NoDiscHook {
 /// The kick and drift of the kick-drift steppers in one pass over the discs:
 ///   v += tau F/m,  w += tau T/I,  s += h^-1 dt v.
 /// The step's displacement and rotation are dt v and dt w of the velocities it leaves (the
-/// slip of the tangential springs: the contact kernel forms them, `angular.dr` and `dtheta`
-/// are not written). tau = 0 is a drift alone. `after(i)` is called once disc i is done (the
-/// driver's per-disc work fused into the pass); no closing barrier.
+/// slip of the tangential springs: the contact kernel forms them, nothing stores them).
+/// tau = 0 is a drift alone. `after(i)` is called once disc i is done (the driver's per-disc
+/// work fused into the pass); no closing barrier.
 template <bool R, class After = NoDiscHook>
 void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {}) {
   const Mat2 m = h_inv * dt;

@@ -21,10 +21,11 @@ namespace gdem::integrate {
 ///   with c0 = 1/6, c1 = 5/6, c2 = 1, c3 = 1/3.
 ///
 /// Rotation uses the same scheme on the angle, whose value is never needed for discs, so
-/// only w, dw/dt and d2w/dt2 are kept. Per-disc storage: a and b (and the angular pair when
-/// the scene rotates). Global order 3 on smooth problems (measured in
-/// tests/accuracy/convergence_test.cpp). Initialised with a = F/m and b from the driver's
-/// estimate of the jerk (`wants_jerk`): with b = 0 the start alone would make it second order.
+/// only w, dw/dt and d2w/dt2 are kept. Per-disc storage: a and b (and, when the scene
+/// rotates, the angular pair and the step's increments dr, dtheta for the springs). Global
+/// order 3 on smooth problems (measured in tests/accuracy/convergence_test.cpp). Initialised
+/// with a = F/m and b from the driver's estimate of the jerk (`wants_jerk`): with b = 0 the
+/// start alone would make it second order.
 struct Gear3 {
   /// Critical omega dt of the stiffest mode of a pre-compressed periodic chain against the
   /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98, 1), measured by bisection
@@ -42,6 +43,11 @@ struct Gear3 {
   struct NoAngular {};
   struct Angular {
     std::vector<double> alpha, beta;  ///< angular acceleration and its time derivative
+    /// The step's displacement and rotation as predict made them (Taylor series in dt, not
+    /// dt v and dt w): the contact kernel integrates the springs' slip from them. Written by
+    /// every predict before the kernel reads them: not part of a checkpoint.
+    std::vector<Vec2> dr;
+    std::vector<double> dtheta;
   };
   template <bool Rotating>
   struct Data {
@@ -56,6 +62,10 @@ struct Gear3 {
       if constexpr (Rotating) {
         ar("alpha", angular.alpha);
         ar("beta", angular.beta);
+        if constexpr (Ar::loading) {
+          angular.dr.assign(angular.alpha.size(), Vec2::Zero());
+          angular.dtheta.assign(angular.alpha.size(), 0.0);
+        }
       }
     }
   };
@@ -69,6 +79,8 @@ struct Gear3 {
     if constexpr (R) {
       d.angular.alpha.resize(n);
       d.angular.beta.assign(n, 0.0);
+      d.angular.dr.assign(n, Vec2::Zero());
+      d.angular.dtheta.assign(n, 0.0);
       for (std::size_t i = 0; i < n; ++i)
         d.angular.alpha[i] = p.angular.inv_inertia[i] * p.angular.torque[i];
     }
@@ -92,6 +104,8 @@ struct Gear3 {
     Vec2* const a = d.a.data();
     const Vec2* const b = d.b.data();
     [[maybe_unused]] const auto& an = q.angular;
+    [[maybe_unused]] Vec2* increment = nullptr;  // (rotating scenes: the kernel's dr)
+    if constexpr (R) increment = d.angular.dr.data();
     const std::size_t n = q.n;
     GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = 0; i < n; ++i) {
@@ -100,18 +114,19 @@ struct Gear3 {
       v[i] += dt * a[i] + h2 * b[i];
       a[i] += dt * b[i];
       if constexpr (R)
-        an.dr[i] = dr;
+        increment[i] = dr;
       else
         after(i);
     }
     if constexpr (R) {
       double* const alpha = d.angular.alpha.data();
       const double* const beta = d.angular.beta.data();
+      double* const dtheta = d.angular.dtheta.data();
       // (the same static blocks: disc i's linear part above was this thread's)
       GDEM_FOR_EACH_DISC_NOWAIT
       for (std::size_t i = 0; i < n; ++i) {
         // The rotation over the step, from the same Taylor series as the displacement.
-        an.dtheta[i] = dt * an.omega[i] + h2 * alpha[i] + h3 * beta[i];
+        dtheta[i] = dt * an.omega[i] + h2 * alpha[i] + h3 * beta[i];
         an.omega[i] += dt * alpha[i] + h2 * beta[i];
         alpha[i] += dt * beta[i];
       }
