@@ -68,6 +68,17 @@ void vector_lanes_match_scalar(double zeta_t) {
                                << ", packed records: " << (simd::transposes ? "yes" : "no")
                                << ", list entries: " << fast.pairs().size());
   BOOST_TEST(fast.pairs().size() % 8 != 0);
+  // With AVX-512 a group of 8 entries whose discs i lie within 8 consecutive ones takes them
+  // by permutations of the arrays (simd::Window8), any other by record transposes: the list
+  // must have both kinds for the comparison to cover both.
+  std::size_t windowed = 0, transposed = 0;
+  const auto& pi = fast.pairs().i;
+  for (std::size_t k = 0; k + 8 <= pi.size(); k += 8)
+    ++(pi[k + 7] - pi[k] < 8 && pi[k] + 8 <= fast.particles().size() ? windowed : transposed);
+  BOOST_TEST_MESSAGE("groups of 8 within a window of discs i: " << windowed << ", other "
+                                                                << transposed);
+  BOOST_TEST(windowed > 0);
+  BOOST_TEST(transposed > 0);
   double worst_force = 0.0, worst_torque = 0.0, worst_history = 0.0, worst_position = 0.0;
   for (int step = 0; step < 200; ++step) {
     fast.step();

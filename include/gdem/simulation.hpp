@@ -638,9 +638,11 @@ class Simulation {
 
   // With AVX-512 each disc's kinematics are also kept as one 64-byte record (s, v, R, w, dr),
   // written once per force evaluation: a lane group then loads 8 records whole and
-  // transposes them (simd::transpose8) instead of assembling 8 fields lane by lane. A stepper
-  // that stores its increments (Gear) has nine fields: its record holds dtheta in w's place,
-  // and the spins, which only the slip rate needs, are gathered where the law reads it.
+  // transposes them (simd::transpose8) instead of assembling 8 fields lane by lane (for its
+  // j ends; its i ends, a few consecutive discs, are mostly permuted from the arrays: see
+  // load_discs). A stepper that stores its increments (Gear) has nine fields: its record
+  // holds dtheta in w's place, and the spins, which only the slip rate needs, are gathered
+  // where the law reads it.
   static constexpr bool packed_records = vectorised && simd::transposes;
   // Whether the step's displacement dr and rotation dtheta are dt v and dt w of the velocities
   // the kernel reads (the stepper's trait, gdem::Stepper): the kernel then takes dt times the
@@ -702,6 +704,7 @@ class Simulation {
     History* hist;              // laws with history only
     const DiscRecord* records;  // packed_records only
     bool slip_rate;             // whether the law reads kin.slip_rate
+    std::size_t discs;          // how many
   };
   // One end of the pairs of a lane group: position, velocity, radius, spin, displacement,
   // rotation (the last three in rotating scenes; the increments where the stepper stores them;
@@ -710,11 +713,29 @@ class Simulation {
   struct DiscLanes {
     T sx, sy, vx, vy, r, w, drx, dry, dtheta;
   };
-  template <class T>
+  // The discs idx[k], idx[k + 1], ... of a lane group. Sorted: the side the list is sorted by
+  // (i), whose group names a few consecutive discs: where they lie within 8, each field is
+  // one permutation of 8 consecutive values (simd::Window8) instead of a record transpose.
+  template <class T, bool Sorted>
   [[gnu::always_inline]] static inline DiscLanes<T> load_discs(const KernelView& w,
                                                                const std::uint32_t* idx,
                                                                std::size_t k) {
     DiscLanes<T> d{};
+    if constexpr (Sorted && packed_records && simd::is_vector<T>) {
+      const std::uint32_t first = idx[k];
+      if (idx[k + simd::width - 1] - first < simd::width && first + simd::width <= w.discs) {
+        const simd::Window8 win(idx + k, first);
+        win.take_xy(w.s + 2 * first, d.sx, d.sy);
+        win.take_xy(w.v + 2 * first, d.vx, d.vy);
+        d.r = win.take(w.radius + first);
+        if constexpr (rotating && increments_from_velocity) d.w = win.take(w.omega + first);
+        if constexpr (rotating && !increments_from_velocity) {
+          win.take_xy(w.dr + 2 * first, d.drx, d.dry);
+          d.dtheta = win.take(w.dtheta + first);
+        }
+        return d;
+      }
+    }
     if constexpr (packed_records && simd::is_vector<T>) {
       const double* rows[simd::width];
       for (std::size_t l = 0; l < simd::width; ++l) rows[l] = w.records[idx[k + l]].x;
@@ -835,7 +856,7 @@ class Simulation {
                                                                  std::size_t k) {
     using simd::select;
     const T zero{}, one = simd::broadcast<T>(1.0);
-    DiscLanes<T> a = load_discs<T>(w, w.pi, k), b = load_discs<T>(w, w.pj, k);
+    DiscLanes<T> a = load_discs<T, true>(w, w.pi, k), b = load_discs<T, false>(w, w.pj, k);
     T shift_x, shift_y;
     if constexpr (simd::is_vector<T> && simd::transposes) {
       simd::image_shift8(w.image + k, shift_x, shift_y);
@@ -999,7 +1020,8 @@ class Simulation {
                  nullptr,
                  history_ptr(),
                  records_.data(),
-                 reads_slip_rate(law_)};
+                 reads_slip_rate(law_),
+                 p_.size()};
     if constexpr (rotating) w.omega = p_.angular.omega.data();
     if constexpr (rotating && !increments_from_velocity) {
       w.dr = doubles(step_data_.angular.dr);

@@ -101,16 +101,22 @@ inline constexpr bool transposes = true;
 // The masked forms of the intrinsics (all lanes set) are used where the plain ones start
 // from _mm512_undefined_pd, which GCC 12 reports as an uninitialised read.
 
+/// One 64-byte row (aligned), opaque to the optimiser: GCC would otherwise fold the loads
+/// and shuffles of transpose8 back into eight-way gathers (vgatherdpd), several times slower
+/// here. (As a value: made opaque in place in an array, GCC 12 also stored each of the j
+/// ends' rows to the stack, eight dead stores per lane group: removed, 1.016.)
+inline __m512d load_opaque(const double* row) {
+  __m512d r = _mm512_load_pd(row);
+  __asm__("" : "+v"(r));
+  return r;
+}
 /// Rows r[0..7] (8 doubles each, 64-byte aligned) transposed: column c = lane l of row l's
 /// double c, written to cols[c]. Three stages of 8 shuffles.
 inline void transpose8(const double* const rows[8], Doubles cols[8]) {
-  __m512d r[8], t[8], u[8];
-  for (int l = 0; l < 8; ++l) {
-    r[l] = _mm512_load_pd(rows[l]);
-    // Opaque to the optimiser: GCC would otherwise fold the loads and shuffles back into
-    // eight-way gathers (vgatherdpd), several times slower here.
-    __asm__("" : "+v"(r[l]));
-  }
+  const __m512d r[8] = {load_opaque(rows[0]), load_opaque(rows[1]), load_opaque(rows[2]),
+                        load_opaque(rows[3]), load_opaque(rows[4]), load_opaque(rows[5]),
+                        load_opaque(rows[6]), load_opaque(rows[7])};
+  __m512d t[8], u[8];
   for (int p = 0; p < 4; ++p) {
     t[2 * p] = _mm512_mask_unpacklo_pd(r[2 * p], 0xff, r[2 * p], r[2 * p + 1]);
     t[2 * p + 1] = _mm512_mask_unpackhi_pd(r[2 * p], 0xff, r[2 * p], r[2 * p + 1]);
@@ -147,6 +153,29 @@ inline Doubles gather8(const double* base, const std::uint32_t* idx, std::size_t
   const __m512d low = _mm512_mask_insertf64x4(z, 0xff, z, lo, 0);
   return Doubles(_mm512_mask_insertf64x4(low, 0xff, low, hi, 1));
 }
+
+/// Lanes taken from a window of 8 consecutive discs, first .. first + 7: lane l is disc
+/// idx[l] (first <= idx[l] < first + 8). One permutation per field where a transpose of the
+/// discs' records takes three stages of shuffles.
+struct Window8 {
+  __m512i at;  // idx[l] - first, one 64-bit index per lane
+  Window8(const std::uint32_t* idx, std::uint32_t first)
+      : at(_mm512_maskz_cvtepu32_epi64(
+            0xff, _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx)),
+                                   _mm256_set1_epi32(static_cast<int>(first))))) {}
+  /// Lane l = base[idx[l]], with base pointing at disc `first` (8 doubles read).
+  Doubles take(const double* base) const {
+    return Doubles(_mm512_maskz_permutexvar_pd(0xff, at, _mm512_loadu_pd(base)));
+  }
+  /// x and y of interleaved pairs (x0 y0 x1 y1 ...), base pointing at disc `first`'s x (16
+  /// doubles read).
+  void take_xy(const double* base, Doubles& x, Doubles& y) const {
+    const __m512d lo = _mm512_loadu_pd(base), hi = _mm512_loadu_pd(base + 8);
+    const __m512i ix = _mm512_maskz_slli_epi64(0xff, at, 1);
+    x = Doubles(_mm512_permutex2var_pd(lo, ix, hi));
+    y = Doubles(_mm512_permutex2var_pd(lo, _mm512_add_epi64(ix, _mm512_set1_epi64(1)), hi));
+  }
+};
 
 /// The image shifts of 8 entries from their byte codes, (x + 1) | (y + 1) << 2.
 inline void image_shift8(const std::uint8_t* code, Doubles& x, Doubles& y) {
@@ -185,6 +214,14 @@ inline void store_record(const double* a, const double* b, double c0, double c1,
 #else
 inline constexpr bool transposes = false;
 // Declared only, for code that names them in branches discarded without AVX-512.
+struct Window8 {
+  template <class... A>
+  Window8(A&&...);
+  template <class... A>
+  Doubles take(A&&...) const;
+  template <class... A>
+  void take_xy(A&&...) const;
+};
 template <class... A>
 void transpose8(A&&...);
 template <class... A>
