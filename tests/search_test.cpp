@@ -215,3 +215,50 @@ BOOST_AUTO_TEST_CASE(verlet_build_holds_every_pair_within_reach_plus_skin) {
     }
   BOOST_TEST(verlet.size() == expected);
 }
+
+namespace {
+// A user's search that finds the right pairs but lists them in the wrong order (as j, i, or
+// from the last disc down): the driver must refuse it, not evaluate windows of wrong discs.
+template <bool Swapped>
+struct MisorderedSearch {
+  search::CellList cells{0.0};
+  bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
+    return cells.needs_rebuild(s, h);
+  }
+  void invalidate() {}
+  double skin() const { return 0.0; }
+  void build(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
+             PairList& list) {
+    PairList found;
+    cells.build(s, radius, h, found);
+    list.clear();
+    for (std::size_t k = found.size(); k-- > 0;)
+      if (Swapped)
+        list.push(found.j[k], found.i[k], -found.shift[k]);
+      else
+        list.push(found.i[k], found.j[k], found.shift[k]);
+  }
+};
+static_assert(NeighbourSearch<MisorderedSearch<false>>);
+
+template <bool Swapped>
+void refuses_misordered_list() {
+  auto p = test::random_discs<true>(200, 0.4, 0.6, 3, 0.0);
+  const Mat2 h = test::square(std::sqrt(200 * pi * 0.25 * 1.04 / 0.85));
+  try {
+    Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Fixed,
+               MisorderedSearch<Swapped>>
+        sim(contact::LinearFrictional{}, cell::Fixed(h), MisorderedSearch<Swapped>{}, std::move(p),
+            1e-4);
+    BOOST_FAIL("a misordered pair list was accepted");
+  } catch (const std::logic_error& e) {
+    BOOST_TEST_MESSAGE(e.what());
+    BOOST_TEST(std::string(e.what()).find("breaks the half list's order") != std::string::npos);
+  }
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(the_driver_refuses_a_search_whose_list_is_out_of_order) {
+  refuses_misordered_list<false>();  // sorted downwards
+  refuses_misordered_list<true>();   // i > j
+}

@@ -157,7 +157,9 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
   c.correct(sigma, dt);
 };
 
-/// A neighbour search: produces the sorted half list of pairs that may touch.
+/// A neighbour search: produces the sorted half list of pairs that may touch (PairList: i < j,
+/// sorted by i then j; the driver checks this after every build and throws std::logic_error
+/// naming the first entry out of order, since its force sums and kernel rely on it).
 ///
 /// | expression                      | meaning                                              |
 /// |---------------------------------|------------------------------------------------------|

@@ -209,10 +209,7 @@ class Simulation {
         ar.require(unit_image(pairs_.shift[k]), "pair_shift",
                    "pair " + std::to_string(k) + " has an image shift outside {-1, 0, 1}");
       for (std::size_t k = 0; k < m; ++k)
-        ar.require(pairs_.i[k] < pairs_.j[k] && pairs_.j[k] < p_.size() &&
-                       (k == 0 || pairs_.i[k - 1] < pairs_.i[k] ||
-                        (pairs_.i[k - 1] == pairs_.i[k] && pairs_.j[k - 1] < pairs_.j[k])),
-                   "pair_i",
+        ar.require(in_half_list_order(pairs_, k, p_.size()), "pair_i",
                    "pair " + std::to_string(k) + " names discs out of range or out of order");
       ar.require(dt_ > 0.0, "dt", "must be positive");
     }
@@ -453,9 +450,11 @@ class Simulation {
   // What is derived from the pair list (built with the list; after a checkpoint is loaded,
   // here): the index that gathers the pair forces onto the discs, the chunks' virial slots,
   // and each entry's image shift as one byte (what the kernel reads in place of the shift's
-  // 16: a list entry is read every step).
+  // 16: a list entry is read every step). The list's order is checked first: the gather's
+  // ranges as i, the kernel's windows of discs i and the history's carry-over rely on it.
   void prepare_gather() {
     if (gather_.valid) return;
+    require_sorted(pairs_, p_.size());
     gather_.build(pairs_, p_.size());
     if constexpr (rotating) pair_ft_.resize(pairs_.size());
     chunk_virial_.resize((pairs_.size() + virial_chunk - 1) / virial_chunk);
@@ -467,6 +466,21 @@ class Simulation {
                                " an image shift outside {-1, 0, 1} (positions are wrapped)");
       pair_image_[k] = std::uint8_t(int(sh.x() + 1.0) | int(sh.y() + 1.0) << 2);
     }
+  }
+  // Entry k of a half list of n discs as it must be (gdem::NeighbourSearch): i < j < n, and
+  // after entry k - 1 in the order of i, then j.
+  static bool in_half_list_order(const PairList& list, std::size_t k, std::size_t n) {
+    const auto i = list.i[k], j = list.j[k];
+    return i < j && j < n &&
+           (k == 0 || list.i[k - 1] < i || (list.i[k - 1] == i && list.j[k - 1] < j));
+  }
+  static void require_sorted(const PairList& list, std::size_t n) {
+    for (std::size_t k = 0; k < list.size(); ++k)
+      if (!in_half_list_order(list, k, n))
+        throw std::logic_error("simulation: the search's pair " + std::to_string(k) + " (" +
+                               std::to_string(list.i[k]) + ", " + std::to_string(list.j[k]) +
+                               ") breaks the half list's order (i < j < " + std::to_string(n) +
+                               ", sorted by i then j)");
   }
   // Whether both components of an image shift are -1, 0 or 1: the searches see wrapped
   // positions, |s_j - s_i| < 1, so the nearest image is at most one cell away.
@@ -657,7 +671,7 @@ class Simulation {
   struct RecordPack {
     const Vec2 *s, *v;
     const double* radius;
-    const double* omega;   // rotating scenes only
+    const double* omega;   // rotating scenes whose stepper does not store increments
     const Vec2* dr;        // rotating scenes whose stepper stores increments
     const double* dtheta;  // (the same)
     DiscRecord* records;
@@ -677,7 +691,7 @@ class Simulation {
   RecordPack record_pack() {
     RecordPack r{p_.s.data(), p_.v.data(), p_.radius.data(), nullptr,
                  nullptr,     nullptr,     records_.data()};
-    if constexpr (rotating) r.omega = p_.angular.omega.data();
+    if constexpr (rotating && increments_from_velocity) r.omega = p_.angular.omega.data();
     if constexpr (rotating && !increments_from_velocity) {
       r.dr = step_data_.angular.dr.data();
       r.dtheta = step_data_.angular.dtheta.data();
