@@ -4,8 +4,14 @@ about 10^3 to 10^6 discs with a 1024-disc state), with the discs in three orders
 (each tile's discs contiguous), shuffled (a long-mixed sample: neighbours anywhere in
 memory) and sorted along rows of cells (what spatial sorting gives). Medians of R runs per
 point, run alternately; prints a Markdown table and writes --csv FILE.
+
+--team T (an OpenMP build): also a team of T threads at every point, on every CPU this
+process may use, and its speed-up over one thread: in each round one thread runs pinned to
+each of those CPUs in turn, and the team is compared with the faster of them (a virtual
+machine's CPUs differ in speed from minute to minute); the median over the rounds.
 Usage: scaling.py --state FILE [--bench build/bench/gdem-bench] [--tiles 1,2,4,8,16,32]
-                  [--runs 3] [--particle-steps 3e7] [--csv FILE] [--law frictional]"""
+                  [--runs 3] [--particle-steps 3e7] [--csv FILE] [--law frictional]
+                  [--team 2]"""
 import argparse
 import csv
 import json
@@ -27,33 +33,57 @@ def main():
     ap.add_argument("--particle-steps", type=float, default=3e7)
     ap.add_argument("--law", default="frictional")
     ap.add_argument("--csv")
+    ap.add_argument("--team", type=int, default=0, help="threads of a team to compare (0: none)")
     a = ap.parse_args()
     with open(a.state) as f:
         n0 = len(json.load(f)["discs"]["radius"])
+    cpus = sorted(os.sched_getaffinity(0))
+
+    def bench(k, order, steps, cpu=None, threads=1):
+        out = subprocess.run([a.bench, "--state", a.state, "--tile", str(k), "--order", order,
+                              "--steps", str(steps), "--law", a.law, "--threads", str(threads)],
+                             check=True, capture_output=True, text=True,
+                             preexec_fn=None if cpu is None else
+                             (lambda: os.sched_setaffinity(0, {cpu}))).stdout
+        return json.loads(out.strip().splitlines()[-1])
+
     rows = []
     for k in [int(t) for t in a.tiles.split(",")]:
         n = n0 * k * k
         steps = max(20, int(a.particle_steps / n))
         runs = {o: [] for o in a.orders.split(",")}
+        team = {o: [] for o in runs}  # (the team's speed over the faster pinned thread)
         for _ in range(a.runs):
             for order in runs:
-                out = subprocess.run([a.bench, "--state", a.state, "--tile", str(k), "--order",
-                                      order, "--steps", str(steps), "--law", a.law],
-                                     check=True, capture_output=True, text=True).stdout
-                runs[order].append(json.loads(out.strip().splitlines()[-1]))
+                if a.team > 1:
+                    single = [bench(k, order, steps, cpu) for cpu in cpus]
+                    runs[order] += single
+                    best = max(r["particle_steps_per_second"] for r in single)
+                    team[order].append(bench(k, order, steps, threads=a.team)[
+                        "particle_steps_per_second"] / best)
+                else:
+                    runs[order].append(bench(k, order, steps))
         for order, rs in runs.items():
             rate = statistics.median(r["particle_steps_per_second"] for r in rs)
             rows.append(dict(n=n, order=order, steps=steps, particle_steps_per_second=rate,
                              ns_per_particle_step=1e9 / rate,
                              contacts_per_disc=rs[0]["contacts"] / n,
                              peak_rss_mb=max(r["peak_rss_mb"] for r in rs)))
+            if team[order]:
+                rows[-1].update(team_threads=a.team,
+                                team_speedup=statistics.median(team[order]),
+                                team_speedup_min=min(team[order]),
+                                team_speedup_max=max(team[order]))
     base = {r["order"]: r["ns_per_particle_step"] for r in rows if r["n"] == n0}
-    print("| N | order | ns per particle-step | relative to N = %d | peak RSS (MB) |" % n0)
-    print("| --- | --- | --- | --- | --- |")
+    extra = f" {a.team} threads / 1 (range) |" if a.team > 1 else ""
+    print("| N | order | ns per particle-step | relative to N = %d | peak RSS (MB) |" % n0 + extra)
+    print("| --- | --- | --- | --- | --- |" + (" --- |" if extra else ""))
     for r in rows:
         r["relative"] = r["ns_per_particle_step"] / base[r["order"]]
+        t = (f" {r['team_speedup']:.2f} ({r['team_speedup_min']:.2f}-{r['team_speedup_max']:.2f}) |"
+             if extra else "")
         print(f"| {r['n']} | {r['order']} | {r['ns_per_particle_step']:.1f} | "
-              f"{r['relative']:.2f} | {r['peak_rss_mb']:.0f} |")
+              f"{r['relative']:.2f} | {r['peak_rss_mb']:.0f} |" + t)
     if a.csv:
         with open(a.csv, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
