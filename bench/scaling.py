@@ -8,7 +8,8 @@ point, run alternately; prints a Markdown table and writes --csv FILE.
 --team T (an OpenMP build): also a team of T threads at every point, on every CPU this
 process may use, and its speed-up over one thread: in each round one thread runs pinned to
 each of those CPUs in turn, and the team is compared with the faster of them (a virtual
-machine's CPUs differ in speed from minute to minute); the median over the rounds.
+machine's CPUs differ in speed from minute to minute); the median over the rounds. The
+one-thread columns are then the medians over all the pinned runs.
 Usage: scaling.py --state FILE [--bench build/bench/gdem-bench] [--tiles 1,2,4,8,16,32]
                   [--runs 3] [--particle-steps 3e7] [--csv FILE] [--law frictional]
                   [--team 2]"""
@@ -18,6 +19,7 @@ import json
 import os
 import statistics
 import subprocess
+import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -35,17 +37,21 @@ def main():
     ap.add_argument("--csv")
     ap.add_argument("--team", type=int, default=0, help="threads of a team to compare (0: none)")
     a = ap.parse_args()
+    if a.team == 1 or a.team < 0:
+        ap.error("--team: the threads of a team, 2 or more (0: no team)")
     with open(a.state) as f:
         n0 = len(json.load(f)["discs"]["radius"])
     cpus = sorted(os.sched_getaffinity(0))
 
     def bench(k, order, steps, cpu=None, threads=1):
-        out = subprocess.run([a.bench, "--state", a.state, "--tile", str(k), "--order", order,
-                              "--steps", str(steps), "--law", a.law, "--threads", str(threads)],
-                             check=True, capture_output=True, text=True,
-                             preexec_fn=None if cpu is None else
-                             (lambda: os.sched_setaffinity(0, {cpu}))).stdout
-        return json.loads(out.strip().splitlines()[-1])
+        r = subprocess.run([a.bench, "--state", a.state, "--tile", str(k), "--order", order,
+                            "--steps", str(steps), "--law", a.law, "--threads", str(threads)],
+                           capture_output=True, text=True,
+                           preexec_fn=None if cpu is None else
+                           (lambda: os.sched_setaffinity(0, {cpu})))
+        if r.returncode != 0:
+            sys.exit(f"scaling: {a.bench} failed (tile {k}, {threads} threads): {r.stderr}")
+        return json.loads(r.stdout.strip().splitlines()[-1])
 
     rows = []
     for k in [int(t) for t in a.tiles.split(",")]:
