@@ -191,6 +191,14 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
           protocol::to_particles<Law::produces_torque>(st), dt);
   sim.set_threads(o.threads);  // an OpenMP build; otherwise more than 1 is refused
   sim.run(std::size_t(std::min<long>(o.steps / 10 + 1, 200)));  // warm up
+  // the list's builds in the timed run (a search that counts them: the Verlet list)
+  auto builds = [&]() -> long {
+    if constexpr (requires { sim.search().builds(); })
+      return long(sim.search().builds());
+    else
+      return -1;
+  };
+  const long built = builds();
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(std::size_t(o.steps));
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -198,6 +206,7 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
   return {{"particle_steps_per_second", double(o.steps) * double(st.size()) / wall},
           {"steps", o.steps},
           {"wall_seconds", wall},
+          {"rebuilds", built < 0 ? nlohmann::json(nullptr) : nlohmann::json(builds() - built)},
           {"contacts", c.contacts},
           {"particles", st.size()},
           {"peak_rss_mb", peak_rss_mb()},
