@@ -29,6 +29,7 @@ struct Options {
   std::string law = "frictional", integrator = "velocity_verlet", search = "verlet", cell = "fixed";
   long steps = 2000;
   int threads = 1;
+  long wavefront = -1;  // steps in flight (Simulation::set_wavefront; -1: automatic)
   double mu = 0.5, kappa = 1e4, zeta = 0.7, dt_factor = 0.02, skin = 0.05, inertial = 5e-4;
 };
 
@@ -38,15 +39,17 @@ struct Options {
       "%s\nusage: gdem-bench --state FILE [--tile K] [--order sorted|file|shuffled]\n"
       "  [--law frictional|frictionless]\n"
       "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
-      "  [--cell fixed|shear] [--steps S] [--threads 1] [--mu MU] [--kappa K] [--zeta Z]\n"
-      "  [--dt-factor F] [--skin D] [--inertial-number I] [--dump FILE]\n"
+      "  [--cell fixed|shear] [--steps S] [--threads 1] [--wavefront auto|L] [--mu MU]\n"
+      "  [--kappa K] [--zeta Z] [--dt-factor F] [--skin D] [--inertial-number I] [--dump FILE]\n"
       "Runs S steps from the state (a gdem state or a LAMMPS data file; tiled K x K: N K^2\n"
       "discs, the same packing) and prints {particle_steps_per_second, steps, wall_seconds,\n"
       "contacts, peak_rss_mb, ...}. --dump FILE first writes, from a separate run, the forces\n"
       "and torques after step 1 and the positions after step 100 (JSON, for comparisons).\n"
       "--order: the discs in spatial order (the default: rows of cells one diameter high, as\n"
       "the protocol runner sorts them at every stage), in the file's (tiled) order, or\n"
-      "shuffled at random (a long-mixed sample).\n",
+      "shuffled at random (a long-mixed sample). --wavefront L: L steps in flight at once on\n"
+      "one thread (a fixed cell and the Verlet list; the same trajectory; 0: one at a time;\n"
+      "auto, the default: the library's choice for N, Simulation::set_wavefront).\n",
       why.c_str());
   std::exit(2);
 }
@@ -84,6 +87,8 @@ Options parse(int argc, char** argv) {
       o.steps = long(num());
     else if (a == "--threads")
       o.threads = int(num());
+    else if (a == "--wavefront")
+      o.wavefront = v == "auto" ? -1 : long(num());
     else if (a == "--mu")
       o.mu = num();
     else if (a == "--kappa")
@@ -102,6 +107,7 @@ Options parse(int argc, char** argv) {
   if (o.state.empty()) usage("--state is required");
   if (o.tile < 1 || o.steps < 1) usage("--tile and --steps must be positive");
   if (o.threads < 1) usage("--threads must be at least 1");
+  if (o.wavefront < -1) usage("--wavefront must be auto, 0 or more");
   if (o.law != "frictional" && o.law != "frictionless") usage("bad --law " + o.law);
   if (o.cell != "fixed" && o.cell != "shear") usage("bad --cell " + o.cell);
   if (o.search != "verlet" && o.search != "cell") usage("bad --search " + o.search);
@@ -139,7 +145,17 @@ protocol::State reordered(const protocol::State& s, const std::string& order) {
   return protocol::renumbered(s, perm);
 }
 
+// This process's peak resident set: Linux's VmHWM, where getrusage's ru_maxrss would also
+// count the parent's peak before exec (a Python driver's ~18 MB); ru_maxrss elsewhere.
 double peak_rss_mb() {
+  if (std::FILE* f = std::fopen("/proc/self/status", "r")) {
+    char line[256];
+    long kb = -1;
+    while (std::fgets(line, sizeof line, f))
+      if (std::sscanf(line, "VmHWM: %ld kB", &kb) == 1) break;
+    std::fclose(f);
+    if (kb >= 0) return double(kb) / 1024.0;
+  }
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
   return double(u.ru_maxrss) / 1024.0;
@@ -155,9 +171,11 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
   for (double r : st.radius) r_min = std::min(r_min, r);
   const double dt = o.dt_factor * std::sqrt(st.density * pi * r_min * r_min / o.kappa);
   using Sim = Simulation<Law, Step, Cell, Search>;
+  const std::size_t waves = o.wavefront < 0 ? Sim::automatic : std::size_t(o.wavefront);
   if (!o.dump.empty()) {
     // Forces after the first step and positions after the hundredth, from the state.
     Sim check(Law(prm), cell, search, protocol::to_particles<Law::produces_torque>(st), dt);
+    if constexpr (Sim::wavefronts) check.set_wavefront(waves);
     check.step();
     nlohmann::json d;
     std::vector<double> fx, fy, tq, x, y;
@@ -190,6 +208,7 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
   Sim sim(Law(prm), std::move(cell), std::move(search),
           protocol::to_particles<Law::produces_torque>(st), dt);
   sim.set_threads(o.threads);  // an OpenMP build; otherwise more than 1 is refused
+  if constexpr (Sim::wavefronts) sim.set_wavefront(waves);
   sim.run(std::size_t(std::min<long>(o.steps / 10 + 1, 200)));  // warm up
   // the list's builds in the timed run (a search that counts them: the Verlet list)
   auto builds = [&]() -> long {
@@ -215,6 +234,7 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
           {"search", o.search},
           {"cell", o.cell},
           {"threads", o.threads},
+          {"wavefront", o.threads > 1 ? 1 : sim.wave_levels()},
           {"order", o.order},
           {"dt", dt}};
 }

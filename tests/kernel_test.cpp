@@ -9,8 +9,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "gdem/catalogue.hpp"
+#include "gdem/protocol/state.hpp"
 #include "support.hpp"
 
 using namespace gdem;
@@ -152,11 +154,12 @@ BOOST_AUTO_TEST_CASE(coincident_discs_are_refused_by_the_vector_path) {
   // Met in the middle of run(n), by one thread and by a team of threads: the run (the team
   // together) stops, and the caller gets the error with the steps done before it.
   list.back().r = Vec2(5.0, 8.0);  // (apart at first, then moved onto disc 13 mid-run)
-  const auto refused_mid_run = [&](int threads) {
+  const auto refused_mid_run = [&](int threads, std::size_t waves) {
     Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Fixed,
                search::VerletList>
         sim(frictional(), cell::Fixed(h), search::VerletList(0.1), discs<true>(h, list), 1e-4);
     if (threads > 1) sim.set_threads(threads);
+    sim.set_wavefront(waves);
     sim.run(3);
     sim.particles().s[20] = sim.particles().s[13];  // (no restart: the list is rebuilt in run)
     try {
@@ -167,6 +170,135 @@ BOOST_AUTO_TEST_CASE(coincident_discs_are_refused_by_the_vector_path) {
       BOOST_TEST(sim.steps() == 3u);
     }
   };
-  refused_mid_run(1);
-  if (parallel::available) refused_mid_run(2);
+  refused_mid_run(1, 0);
+  refused_mid_run(1, 4);  // (one thread's waves: the round is undone, then stepped)
+  if (parallel::available) refused_mid_run(2, 0);
+}
+
+namespace {
+
+// A triangular lattice of 40 x 50 discs of radius 0.45-0.49 at spacing 1 (gaps within the
+// list's skin) with random velocities of up to 0.5: the discs collide with their neighbours
+// and the list is rebuilt now and then, not every few steps. Renumbered in spatial order
+// (each disc's neighbours near it in the arrays).
+template <class Law, class Step>
+auto lively_sample(Law law) {
+  const int columns = 40, rows = 50;
+  const double row_height = std::sqrt(3.0) / 2.0;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  protocol::State st;
+  st.density = 1.0;
+  st.h << columns, 0.0, 0.0, rows * row_height;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < columns; ++c) {
+      st.s.push_back(Vec2((c + 0.5 * (r % 2) + 0.25) / columns, (r + 0.5) / rows));
+      st.radius.push_back(0.47 + 0.02 * u(rng));
+      st.v.push_back(0.5 * Vec2(u(rng), u(rng)));
+      st.omega.push_back(0.0);
+    }
+  st = protocol::renumbered(st, protocol::spatial_order(st));
+  return Simulation<Law, Step, cell::Fixed, search::VerletList>(
+      std::move(law), cell::Fixed(st.h), search::VerletList(0.05),
+      protocol::to_particles<Law::produces_torque>(st), 0.02 * std::sqrt(pi * 0.2 / 1e4));
+}
+
+template <class Sim>
+void require_same_run(const Sim& a, const Sim& b) {
+  BOOST_REQUIRE_EQUAL(a.steps(), b.steps());
+  BOOST_REQUIRE(a.time() == b.time());
+  const auto &p = a.particles(), &q = b.particles();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    BOOST_REQUIRE(p.s[i] == q.s[i]);
+    BOOST_REQUIRE(p.v[i] == q.v[i]);
+    BOOST_REQUIRE(p.f[i] == q.f[i]);
+    if constexpr (Sim::rotating) {
+      BOOST_REQUIRE(p.angular.omega[i] == q.angular.omega[i]);
+      BOOST_REQUIRE(p.angular.torque[i] == q.angular.torque[i]);
+    }
+  }
+  BOOST_REQUIRE(a.pairs().i == b.pairs().i);
+  BOOST_REQUIRE(a.pairs().j == b.pairs().j);
+  if constexpr (Sim::stores_history)
+    for (std::size_t k = 0; k < a.pairs().size(); ++k)
+      BOOST_REQUIRE_EQUAL(a.history()[k].u, b.history()[k].u);
+  BOOST_REQUIRE(a.stress() == b.stress());
+  BOOST_REQUIRE_EQUAL(a.deepest_contact().ratio, b.deepest_contact().ratio);
+  BOOST_REQUIRE_EQUAL(a.deepest_contact().i, b.deepest_contact().i);
+  BOOST_REQUIRE_EQUAL(a.search().builds(), b.search().builds());
+}
+
+template <class Step, class Law>
+void waves_match_steps(Law law) {
+  for (std::size_t levels : {2u, 3u, 8u}) {
+    auto step_by_step = lively_sample<Law, Step>(law);
+    auto waved = lively_sample<Law, Step>(law);
+    waved.set_wavefront(levels);
+    // runs of odd lengths: rounds cut short at a run's end, and a run of one step
+    for (std::size_t n : {1u, 50u, 7u, 1u, 300u, 400u}) {
+      step_by_step.run(n);
+      waved.run(n);
+      require_same_run(step_by_step, waved);
+    }
+    const auto& c = waved.wave_counts();
+    BOOST_TEST_MESSAGE(levels << " levels: " << c.rounds << " rounds as waves, " << c.undone
+                              << " undone; " << waved.search().builds() << " list builds, "
+                              << waved.pairs().size() << " entries");
+    // Not vacuous: rounds ran as waves, and rounds met a rebuild and were undone; the list
+    // spans several chunks and blocks of discs.
+    BOOST_TEST(c.rounds > 5u);
+    BOOST_TEST(c.undone > 0u);
+    BOOST_TEST(waved.pairs().size() > 16u * 128u);
+    BOOST_TEST(waved.particles().size() > 4u * 256u);
+  }
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE_TEMPLATE(waves_are_the_step_by_step_run_bit_for_bit, Step, Steppers) {
+  // One thread with several steps in flight (Simulation::set_wavefront): each disc and entry
+  // goes through the same operations on the same values as step by step, whatever the
+  // number of levels, the runs' lengths and the list's rebuilds (a round that meets one is
+  // undone and stepped).
+  waves_match_steps<Step>(frictional());
+  contact::LinearFrictionless::Params frictionless;
+  frictionless.normal = {1e4, 0.7};
+  waves_match_steps<Step>(contact::LinearFrictionless(frictionless));
+}
+
+BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_only) {
+  // The default, automatic: one step at a time below 65536 discs (measured slower there),
+  // 4 in flight above; a setting of 0 or 1 is one at a time.
+  auto sim = lively_sample<contact::LinearFrictional, integrate::VelocityVerlet>(frictional());
+  using Sim = decltype(sim);
+  BOOST_TEST(sim.wavefront() == Sim::automatic);
+  BOOST_TEST(sim.wave_levels() == 1u);
+  sim.run(20);
+  BOOST_TEST(sim.wave_counts().rounds == 0u);
+  sim.set_wavefront(0);
+  BOOST_TEST(sim.wave_levels() == 1u);
+  sim.set_wavefront(5);
+  BOOST_TEST(sim.wave_levels() == 5u);
+  sim.run(20);
+  BOOST_TEST(sim.wave_counts().rounds == 4u);
+  auto p = random_discs<false>(70000, 0.4, 0.6, 3);
+  Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Fixed,
+             search::VerletList>
+      large(contact::LinearFrictionless{}, cell::Fixed(square(300.0)), search::VerletList(0.05),
+            std::move(p), 1e-4);
+  BOOST_TEST(large.wave_levels() == 4u);
+}
+
+BOOST_AUTO_TEST_CASE(waves_need_a_fixed_cell_and_a_block_rebuild_test) {
+  auto sheared = sheared_sim(frictional());
+  BOOST_TEST(!decltype(sheared)::wavefronts);
+  BOOST_CHECK_THROW(sheared.set_wavefront(4), std::invalid_argument);
+  sheared.set_wavefront(1);  // (one at a time: allowed, as is the automatic choice)
+  sheared.set_wavefront(decltype(sheared)::automatic);
+  BOOST_TEST(sheared.wave_levels() == 1u);
+  using CellListSim = Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Fixed,
+                                 search::CellList>;
+  BOOST_TEST(!CellListSim::wavefronts);
+  BOOST_TEST((Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Fixed,
+                         search::VerletList>::wavefronts));
 }

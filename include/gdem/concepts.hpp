@@ -93,12 +93,18 @@ concept VectorisedLaw =
 /// |                                  | derivatives)                                        |
 /// | `S::initialise(p, d, dt)`        | after the first force evaluation, before the first  |
 /// |                                  | step                                                |
-/// | `S::predict(p, d, dt, h_inv, f)` | moves the discs to t + dt (s += h^-1 dr); in a      |
+/// | `S::predict(p, d, dt, h_inv, f, r)` | moves the discs r to t + dt (s += h^-1 dr); in a |
 /// |                                  | rotating scene also stores dr and dtheta (below),   |
 /// |                                  | from which the driver integrates the tangential     |
 /// |                                  | slip; calls f(i) once disc i is moved               |
-/// | `S::correct(p, d, dt, h_inv, f)` | ends the step with the new forces p.f (and torques): |
-/// |                                  | calls f(i) before it reads disc i's force or torque |
+/// | `S::correct(p, d, dt, h_inv, f, r)` | ends the step of the discs r with the new forces |
+/// |                                  | p.f (and torques): calls f(i) before it reads disc  |
+/// |                                  | i's force or torque                                 |
+///
+/// r is a DiscRange, all discs by default. Each disc's update reads and writes only that disc:
+/// one thread running steps as waves (Simulation::set_wavefront) predicts and corrects the
+/// discs block by block, several steps in flight at once, so a pass over r must touch nothing
+/// of the discs outside it.
 ///
 /// The hooks f (default `NoDiscHook`) let the driver fuse its own per-disc work into the
 /// stepper's passes (packing the kernel's records after predict, gathering each disc's contact
@@ -121,6 +127,8 @@ concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<
   S::initialise(p, d, dt);
   S::predict(p, d, dt, h_inv, NoDiscHook{});
   S::correct(p, d, dt, h_inv, NoDiscHook{});
+  S::predict(p, d, dt, h_inv, NoDiscHook{}, DiscRange{});
+  S::correct(p, d, dt, h_inv, NoDiscHook{}, DiscRange{});
 };
 template <class S>
 concept Stepper = StepperFor<S, false> && StepperFor<S, true>;
@@ -175,7 +183,10 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
 /// runs on one thread. The driver's only barrier between the stepper's prediction and the
 /// contacts is the one such a shared answer needs: a `needs_rebuild` that returns false must
 /// return after every thread of the team has called it (a true answer is followed by the
-/// driver's own barrier, then the rebuild).
+/// driver's own barrier, then the rebuild). Optional: `s.needs_rebuild(pos, h, begin, end)`,
+/// the same test for discs [begin, end) alone (true for every block where the whole test
+/// would be true for the list or the cell as a whole), which lets one thread run steps as
+/// waves (Simulation::set_wavefront).
 template <class S>
 concept NeighbourSearch = requires(S& s, const S& cs, const std::vector<Vec2>& pos,
                                    const std::vector<double>& radius, const Mat2& h,

@@ -66,6 +66,12 @@ class Simulation {
   using ParticleState = Particles<rotating>;
   using History = typename Law::History;
   using HistoryStore = std::conditional_t<stores_history, std::vector<History>, detail::NoStorage>;
+  /// Whether one thread can run steps as waves (set_wavefront): a cell without dynamics and a
+  /// search that tests a block of discs for a rebuild (the Verlet list).
+  static constexpr bool wavefronts =
+      !Cell::deforming && requires(const Search& q, const std::vector<Vec2>& s, const Mat2& h) {
+    { q.needs_rebuild(s, h, std::size_t{}, std::size_t{}) } -> std::convertible_to<bool>;
+  };
 
   Simulation(Law law, Cell cell, Search search, ParticleState particles, double dt)
       : law_(std::move(law)),
@@ -222,6 +228,7 @@ class Simulation {
   Law& law() { return law_; }
   const Law& law() const { return law_; }
   Search& search() { return search_; }
+  const Search& search() const { return search_; }
   const PairList& pairs() const { return pairs_; }
   const HistoryStore& history() const { return history_; }
   typename Step::template Data<rotating>& stepper_data() { return step_data_; }
@@ -247,6 +254,38 @@ class Simulation {
     threads_ = n;
   }
   int threads() const { return threads_; }
+
+  /// Steps in flight at once on one thread: rounds of `levels` steps, each sweeping the
+  /// discs block by block a little behind the step before, so that a large sample is read
+  /// from memory once per round rather than once per step (steps_in_waves). The trajectory is
+  /// the same bit for bit. It pays once the state outgrows the caches and the discs are in
+  /// spatial order (each disc's neighbours near it in the arrays: protocol::spatial_order):
+  /// a round holds about `levels` times the discs that the list's widest entry spans. 0 or 1:
+  /// one step at a time; `automatic` (the default): 4 from 65536 discs on (measured
+  /// 1.13-1.43x faster from 8·10⁴ to 10⁶ discs, 0.96-0.99x below 5·10⁴: README, Scaling),
+  /// one at a time below. Only where `wavefronts` (a fixed cell and the Verlet list); a team
+  /// of threads steps one at a time.
+  static constexpr std::size_t automatic = std::size_t(-1);
+  void set_wavefront(std::size_t levels) {
+    if (levels > 1 && levels != automatic && !wavefronts)
+      throw std::invalid_argument(
+          "simulation: waves need a fixed cell and a search with a block rebuild test");
+    wave_setting_ = levels;
+  }
+  std::size_t wavefront() const { return wave_setting_; }
+  /// The steps in flight that a run of one thread uses now (the setting, or what `automatic`
+  /// chooses for this many discs; 1 where waves cannot run).
+  std::size_t wave_levels() const {
+    if (!wavefronts) return 1;
+    if (wave_setting_ == automatic) return p_.size() >= 65536 ? 4 : 1;
+    return std::max<std::size_t>(wave_setting_, 1);
+  }
+  /// Rounds run as waves, and rounds undone and stepped one by one (a rebuild of the list, or
+  /// a pair with no normal, met by one of their steps), since construction.
+  struct WaveCounts {
+    std::size_t rounds = 0, undone = 0;
+  };
+  const WaveCounts& wave_counts() const { return wave_counts_; }
 
   /// The deepest contact of the last force evaluation: overlap / smaller radius, and its pair.
   struct DeepestContact {
@@ -286,6 +325,8 @@ class Simulation {
     if (search_.needs_rebuild(p_.s, cell_.h())) rebuild_neighbours();
   }
   void rebuild_neighbours() {
+    if (steps_ > built_at_) list_life_ = steps_ - built_at_;
+    built_at_ = steps_;
     for (auto& s : p_.s) s = Vec2(wrap_unit(s.x()), wrap_unit(s.y()));
     search_.build(p_.s, p_.radius, cell_.h(), new_pairs_);
     if constexpr (stores_history) {
@@ -390,10 +431,14 @@ class Simulation {
   // barriers: the search's rebuild test (VerletList's displacement check shares out its max)
   // and the end of the contacts. The cell's updates and a rebuild run on one thread (after a
   // barrier: they read every disc). Exceptions are carried out of the team and rethrown; the
-  // threads leave the loop together (the flags are read after barriers).
-  void steps_in_team(std::size_t n, std::exception_ptr& error) {
+  // threads leave the loop together (the flags are read after barriers). One thread whose
+  // wave_levels() exceed 1 runs the steps as waves instead (steps_in_waves), which step one
+  // by one through here (`waves` false) where a round does not pay or is undone.
+  void steps_in_team(std::size_t n, std::exception_ptr& error, bool waves = true) {
     const auto team = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
     if (t == 0) team_ = team;
+    if constexpr (wavefronts)
+      if (waves && team == 1 && wave_levels() > 1) return steps_in_waves(n, error);
     for (std::size_t k = 0; k < n; ++k) {
       Step::predict(p_, step_data_, dt_, cell_.h_inv(), record_pack());
       if constexpr (Cell::deforming) {
@@ -449,6 +494,119 @@ class Simulation {
     }
   }
 
+  // n steps of one thread in a fixed cell as waves (set_wavefront): rounds of `levels` steps
+  // in flight at once, each step a level that sweeps the discs block by block a little
+  // behind the one before it, so that a round reads the state from beyond the caches once
+  // instead of once per step. Each level's work on a disc waits only for what that disc's
+  // plain step waits for:
+  //  - its predict, for the level before to have corrected it;
+  //  - the kernel's chunk of entries, for both ends of all its entries to be predicted
+  //    (chunk_reach: the list is sorted by i with i < j, so a prefix maximum of j);
+  //  - its correct, for the kernel to have passed its entries as i (its entries as j are
+  //    those of discs i before it: earlier in the list) and for its predict.
+  // A level's kernel overwrites an entry's force only once the level before has corrected
+  // both discs (their predict waited for it), and it reads a disc before the next level
+  // predicts it again (that waits for this level's correct). Every disc and entry thus goes
+  // through the same operations, in the same order, on the same values as in steps_in_team
+  // with one thread, and the chunks' virials and deepest contacts are the last level's:
+  // the trajectory is the same bit for bit. The rebuild test runs on each block as it is
+  // predicted; where a level would rebuild the list (or meets a pair with no normal), the
+  // round is undone (the state saved at its start) and its steps run one by one.
+  void steps_in_waves(std::size_t n, std::exception_ptr& error) {
+    try {
+      for (std::size_t done = 0; done < n;) {
+        const std::size_t levels = std::min(wave_levels(), n - done);
+        // (a round pays where the list lasts: one undone by a rebuild is lost work)
+        const bool lasting = list_life_ >= wave_patience * levels;
+        if (levels < 2 || !lasting || !wave(levels)) {
+          steps_in_team(levels, error, false);
+          if (error || sums_[0].coincident) return;  // (thrown by run)
+        }
+        done += levels;
+      }
+    } catch (...) {
+      error = std::current_exception();
+    }
+  }
+  // One round of `levels` steps as waves; false if it was undone (the state as before it).
+  bool wave(std::size_t levels) {
+    const std::size_t n = p_.size();
+    const Mat2 h = cell_.h(), h_inv = cell_.h_inv();
+    const RecordPack pack = record_pack();
+    const ForceGather gather = force_gather();
+    const std::uint32_t* const reach = gather_.chunk_reach.data();
+    const std::size_t chunks = gather_.chunk_reach.size();
+    save_round();
+    waves_.clear();  // (no allocation after the first round)
+    for (std::size_t u = 0; u < levels; ++u)
+      waves_.push_back(Wave{kernel_run(0, pairs_.size(), dt_, h, cell_.velocity_gradient())});
+    while (waves_[levels - 1].corrected < n) {
+      for (std::size_t u = 0; u < levels; ++u) {
+        Wave& w = waves_[u];
+        const std::size_t ready = u == 0 ? n : waves_[u - 1].corrected;
+        if (const std::size_t to = std::min(ready, w.predicted + wave_block); to > w.predicted) {
+          const DiscRange block{w.predicted, to};
+          Step::predict(p_, step_data_, dt_, h_inv, pack, block);
+          w.predicted = to;
+          if (search_.needs_rebuild(p_.s, h, block.begin, block.end)) return undo_round();
+        }
+        while (w.chunks < chunks && reach[w.chunks] <= w.predicted) ++w.chunks;
+        run_kernel_to<true>(w.run, w.chunks * virial_chunk);
+        if (w.run.coincident) return undo_round();
+        std::size_t d = w.corrected;
+        while (d < w.predicted && gather.first_i[d + 1] <= w.run.next) ++d;
+        if (d > w.corrected) {
+          Step::correct(p_, step_data_, dt_, h_inv, gather, DiscRange{w.corrected, d});
+          w.corrected = d;
+        }
+      }
+    }
+    ++wave_counts_.rounds;
+    sums_[0] = ContactSums{waves_[levels - 1].run.deepest};
+    finish_forces(1);
+    for (std::size_t u = 0; u < levels; ++u) {
+      time_ += dt_;  // (as the steps one by one add it)
+      ++steps_;
+    }
+    return true;
+  }
+  // The state a round changes, saved at its start: what the steps read of the step before.
+  struct RoundStart {
+    std::vector<Vec2> s, v, f;
+    std::vector<double> omega, torque;
+    typename Step::template Data<rotating> stepper;
+    HistoryStore history;
+  };
+  void save_round() {
+    round_.s = p_.s;
+    round_.v = p_.v;
+    round_.f = p_.f;
+    if constexpr (rotating) {
+      round_.omega = p_.angular.omega;
+      round_.torque = p_.angular.torque;
+    }
+    round_.stepper = step_data_;
+    if constexpr (stores_history) round_.history = history_;
+  }
+  bool undo_round() {
+    ++wave_counts_.undone;
+    p_.s = round_.s;
+    p_.v = round_.v;
+    p_.f = round_.f;
+    if constexpr (rotating) {
+      p_.angular.omega = round_.omega;
+      p_.angular.torque = round_.torque;
+    }
+    step_data_ = round_.stepper;
+    if constexpr (stores_history) history_ = round_.history;
+    return false;
+  }
+  // Discs per block of a wave.
+  static constexpr std::size_t wave_block = 256;
+  // Rounds run only while the list's last life (the steps between its two latest builds) is
+  // at least this many rounds long; otherwise the steps run one by one (a granular gas).
+  static constexpr std::size_t wave_patience = 8;
+
   // One set of sums per thread (the virial, the deepest contact, a coincident pair); each
   // kernel call resets its own.
   void prepare_team() {
@@ -463,7 +621,7 @@ class Simulation {
   void prepare_gather() {
     if (gather_.valid) return;
     require_sorted(pairs_, p_.size());
-    gather_.build(pairs_, p_.size());
+    gather_.build(pairs_, p_.size(), virial_chunk);
     if constexpr (rotating) pair_ft_.resize(pairs_.size());
     chunk_virial_.resize((pairs_.size() + virial_chunk - 1) / virial_chunk);
     pair_image_.resize(pairs_.size());
@@ -576,8 +734,17 @@ class Simulation {
   // is sorted by i); as j, entries by_j[first_j[d] .. first_j[d + 1]), in list order.
   struct PairGather {
     std::vector<std::uint32_t> first_i, first_j, by_j, next;  // (next: build's cursor)
+    // per chunk of `chunk` entries: 1 + the largest j of the entries up to its end (the discs
+    // a wave must have predicted before it evaluates the chunk)
+    std::vector<std::uint32_t> chunk_reach;
     bool valid = false;  ///< false after every change of the list
-    void build(const PairList& list, std::size_t n) {
+    void build(const PairList& list, std::size_t n, std::size_t chunk) {
+      chunk_reach.assign((list.size() + chunk - 1) / chunk, 0);
+      std::uint32_t reach = 0;
+      for (std::size_t k = 0; k < list.size(); ++k) {
+        reach = std::max(reach, list.j[k] + 1);
+        chunk_reach[k / chunk] = reach;
+      }
       first_i.assign(n + 1, 0);
       first_j.assign(n + 1, 0);
       for (std::size_t k = 0; k < list.size(); ++k) {
@@ -1015,11 +1182,20 @@ class Simulation {
     }
   }
 
-  template <bool Advance>
-  void contact_kernel(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
-                      ContactSums& acc) {
-    acc = ContactSums{};
-    KernelView w{law_,
+  // A kernel call over the entries [k0, end) of the list, evaluated whole chunks at a time
+  // (run_kernel_to), so that one thread can run it block by block ahead of the force sums
+  // (steps_in_waves): its view of the state, its outputs, how far it has got and its sums.
+  struct KernelRun {
+    KernelView w;
+    Mat2 h;
+    double *pf, *pft;           // the entries' forces and tangential forces (pointers taken once)
+    std::size_t k0, next, end;  // next: the first entry not yet evaluated (a chunk's start)
+    DeepestContact deepest{};
+    bool coincident = false;
+    std::size_t ci = 0, cj = 0;
+  };
+  KernelRun kernel_run(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l) {
+    KernelRun r{{law_,
                  h(0, 0),
                  h(0, 1),
                  h(1, 0),
@@ -1043,44 +1219,78 @@ class Simulation {
                  history_ptr(),
                  records_.data(),
                  reads_slip_rate(law_),
-                 p_.size()};
-    if constexpr (rotating) w.omega = p_.angular.omega.data();
-    if constexpr (rotating && !increments_from_velocity) {
-      w.dr = doubles(step_data_.angular.dr);
-      w.dtheta = step_data_.angular.dtheta.data();
+                 p_.size()},
+                h,
+                doubles(pair_force_),
+                nullptr,
+                k0,
+                k0,
+                k1};
+    if constexpr (rotating) {
+      r.w.omega = p_.angular.omega.data();
+      r.pft = pair_ft_.data();
     }
-    // (the outputs' pointers taken once, as the hooks': ForceGather)
-    double* const pf = doubles(pair_force_);
-    double* pft = nullptr;
-    if constexpr (rotating) pft = pair_ft_.data();
-    DeepestContact deepest;
-    double undefined = 0.0;
-    for (std::size_t c0 = k0; c0 < k1; c0 += virial_chunk) {  // (k0: a chunk's start)
-      const std::size_t c1 = std::min(c0 + virial_chunk, k1);
+    if constexpr (rotating && !increments_from_velocity) {
+      r.w.dr = doubles(step_data_.angular.dr);
+      r.w.dtheta = step_data_.angular.dtheta.data();
+    }
+    return r;
+  }
+  // Evaluates whole chunks until the run has passed entry k (or its end).
+  template <bool Advance>
+  void run_kernel_to(KernelRun& r, std::size_t k) {
+    // (locals: the kernel's stores through pf could alias the run's members, which the
+    // compiler would then read again after every store)
+    const KernelView w = r.w;
+    double* const pf = r.pf;
+    double* const pft = r.pft;
+    DeepestContact deepest = r.deepest;
+    std::size_t c0 = r.next;
+    for (; c0 < k && c0 < r.end; c0 += virial_chunk) {
+      const std::size_t c1 = std::min(c0 + virial_chunk, r.end);
       KernelSums<Lanes> vector_sums;
       KernelSums<double> tail_sums;
-      std::size_t k = c0;
+      std::size_t e = c0;
       if constexpr (vectorised)
-        for (; k + lanes <= c1; k += lanes)
-          take_lanes<Lanes, Advance>(w, k, pf, pft, vector_sums, deepest);
-      for (; k < c1; ++k) take_lanes<double, Advance>(w, k, pf, pft, tail_sums, deepest);
+        for (; e + lanes <= c1; e += lanes)
+          take_lanes<Lanes, Advance>(w, e, pf, pft, vector_sums, deepest);
+      for (; e < c1; ++e) take_lanes<double, Advance>(w, e, pf, pft, tail_sums, deepest);
       chunk_virial_[c0 / virial_chunk] = {
           simd::sum(vector_sums.vxx) + tail_sums.vxx, simd::sum(vector_sums.vxy) + tail_sums.vxy,
           simd::sum(vector_sums.vyx) + tail_sums.vyx, simd::sum(vector_sums.vyy) + tail_sums.vyy};
-      undefined += simd::sum(vector_sums.undefined) + tail_sums.undefined;
+      if (simd::sum(vector_sums.undefined) + tail_sums.undefined > 0.0) [[unlikely]]
+        find_coincident(r, c0, c1);
     }
-    acc.deepest = deepest;
-    if (undefined > 0.0) {
-      for (std::size_t e = k0; e < k1; ++e) {
-        const auto i = pairs_.i[e], j = pairs_.j[e];
-        const double d2 = (h * (p_.s[j] - p_.s[i] + pairs_.shift[e])).squaredNorm();
-        const double reach = p_.radius[i] + p_.radius[j];
-        if (!(d2 >= reach * reach) && !(d2 > 0.0)) {
-          acc.coincident = true, acc.ci = i, acc.cj = j;
-          break;
-        }
+    r.next = std::min(c0, r.end);
+    r.deepest = deepest;
+  }
+  // A chunk with a lane that has no normal: its first pair at zero distance (or not finite),
+  // found while its discs are as the kernel saw them (a wave corrects them soon after).
+  [[gnu::noinline, gnu::cold]] void find_coincident(KernelRun& r, std::size_t c0,
+                                                    std::size_t c1) const {
+    if (r.coincident) return;
+    for (std::size_t e = c0; e < c1; ++e) {
+      const auto i = pairs_.i[e], j = pairs_.j[e];
+      const double d2 = (r.h * (p_.s[j] - p_.s[i] + pairs_.shift[e])).squaredNorm();
+      const double reach = p_.radius[i] + p_.radius[j];
+      if (!(d2 >= reach * reach) && !(d2 > 0.0)) {
+        r.coincident = true, r.ci = i, r.cj = j;
+        return;
       }
     }
+  }
+  // The rest of the run, then its sums into `acc`: the deepest contact, and the first pair
+  // with no normal if a lane met one.
+  template <bool Advance>
+  void finish_kernel(KernelRun& r, ContactSums& acc) {
+    run_kernel_to<Advance>(r, r.end);
+    acc = ContactSums{r.deepest, r.coincident, r.ci, r.cj};
+  }
+  template <bool Advance>
+  void contact_kernel(std::size_t k0, std::size_t k1, double step, const Mat2& h, const Mat2& l,
+                      ContactSums& acc) {
+    KernelRun r = kernel_run(k0, k1, step, h, l);
+    finish_kernel<Advance>(r, acc);
   }
 
   // A 2-vector array as its doubles (x0 y0 x1 y1 ...), without dereferencing an empty one.
@@ -1117,6 +1327,18 @@ class Simulation {
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   int threads_ = 1;
   std::vector<ContactSums> sums_ = std::vector<ContactSums>(1);  ///< per thread of the team
+  // One level of a round: its kernel run, and how far it has predicted, evaluated (whole
+  // chunks) and corrected.
+  struct Wave {
+    KernelRun run;
+    std::size_t predicted = 0, chunks = 0, corrected = 0;
+  };
+  std::size_t wave_setting_ = automatic;  ///< set_wavefront
+  std::vector<Wave> waves_;
+  RoundStart round_;
+  WaveCounts wave_counts_;
+  std::size_t built_at_ = 0;                     ///< the step of the list's latest build
+  std::size_t list_life_ = std::size_t(-1) / 2;  ///< steps between its two latest (long at first)
   std::size_t team_ = 1;  ///< the size of the last team (set by its thread 0)
   /// each entry's tangential force (rotating scenes), and the index that gathers the entries
   std::conditional_t<rotating, std::vector<double>, detail::NoStorage> pair_ft_;

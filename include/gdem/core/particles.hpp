@@ -106,18 +106,27 @@ struct NoDiscHook {
   void operator()(std::size_t) const {}
 };
 
+/// The discs [begin, end) a stepper's pass covers: all of them unless the driver sweeps the
+/// discs block by block (see `gdem::Stepper`). `end` is clamped to the number of discs.
+struct DiscRange {
+  std::size_t begin = 0, end = std::size_t(-1);
+  std::size_t end_of(std::size_t n) const { return end < n ? end : n; }
+};
+
 /// The kick and drift of the kick-drift steppers in one pass over the discs:
 ///   v += tau F/m,  w += tau T/I,  s += h^-1 dt v.
 /// The step's displacement and rotation are dt v and dt w of the velocities it leaves (the
 /// slip of the tangential springs: the contact kernel forms them, nothing stores them).
 /// tau = 0 is a drift alone. `after(i)` is called once disc i is done (the driver's per-disc
-/// work fused into the pass); no closing barrier.
+/// work fused into the pass); no closing barrier. Discs `r` only.
 template <bool R, class After = NoDiscHook>
-void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {}) {
+void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {},
+                DiscRange r = {}) {
   const Mat2 m = h_inv * dt;
   const DiscArrays<R> d(p);
+  const std::size_t first = r.begin, end = r.end_of(d.n);
   GDEM_FOR_EACH_DISC_NOWAIT
-  for (std::size_t i = 0; i < d.n; ++i) {
+  for (std::size_t i = first; i < end; ++i) {
     const Vec2 v = d.v[i] + (tau * d.inv_mass[i]) * d.f[i];
     d.v[i] = v;
     d.s[i] += m * v;
@@ -132,12 +141,13 @@ void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After
 
 /// The kick alone, v += tau F/m and w += tau T/I (Verlet's closing half kick, symplectic
 /// Euler's corrector), with `before(i)` called before disc i's force is read; no closing
-/// barrier.
+/// barrier. Discs `r` only.
 template <bool R, class Before = NoDiscHook>
-void kick(Particles<R>& p, double tau, Before&& before = {}) {
+void kick(Particles<R>& p, double tau, Before&& before = {}, DiscRange r = {}) {
   const DiscArrays<R> d(p);
+  const std::size_t first = r.begin, end = r.end_of(d.n);
   GDEM_FOR_EACH_DISC_NOWAIT
-  for (std::size_t i = 0; i < d.n; ++i) {
+  for (std::size_t i = first; i < end; ++i) {
     before(i);
     d.v[i] += (tau * d.inv_mass[i]) * d.f[i];
     if constexpr (R) d.angular.omega[i] += tau * d.angular.inv_inertia[i] * d.angular.torque[i];
@@ -146,8 +156,8 @@ void kick(Particles<R>& p, double tau, Before&& before = {}) {
 
 /// The drift r += v dt alone (symplectic Euler's prediction).
 template <bool R, class After = NoDiscHook>
-void drift(Particles<R>& p, double dt, const Mat2& h_inv, After&& after = {}) {
-  kick_drift(p, 0.0, dt, h_inv, after);
+void drift(Particles<R>& p, double dt, const Mat2& h_inv, After&& after = {}, DiscRange r = {}) {
+  kick_drift(p, 0.0, dt, h_inv, after, r);
 }
 
 }  // namespace gdem

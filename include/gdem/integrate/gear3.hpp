@@ -95,8 +95,8 @@ struct Gear3 {
   }
 
   template <bool R, class After = NoDiscHook>
-  static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
-                      After&& after = {}) {
+  static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv, After&& after = {},
+                      DiscRange r = {}) {
     const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
     const DiscArrays<R> q(p);  // (the pointers taken once)
     Vec2* const s = q.s;
@@ -106,9 +106,9 @@ struct Gear3 {
     [[maybe_unused]] const auto& an = q.angular;
     [[maybe_unused]] Vec2* increment = nullptr;  // (rotating scenes: the kernel's dr)
     if constexpr (R) increment = d.angular.dr.data();
-    const std::size_t n = q.n;
+    const std::size_t first = r.begin, n = r.end_of(q.n);
     GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t i = first; i < n; ++i) {
       const Vec2 dr = dt * v[i] + h2 * a[i] + h3 * b[i];
       s[i] += h_inv * dr;
       v[i] += dt * a[i] + h2 * b[i];
@@ -124,7 +124,7 @@ struct Gear3 {
       double* const dtheta = d.angular.dtheta.data();
       // (the same static blocks: disc i's linear part above was this thread's)
       GDEM_FOR_EACH_DISC_NOWAIT
-      for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t i = first; i < n; ++i) {
         // The rotation over the step, from the same Taylor series as the displacement.
         dtheta[i] = dt * an.omega[i] + h2 * alpha[i] + h3 * beta[i];
         an.omega[i] += dt * alpha[i] + h2 * beta[i];
@@ -133,13 +133,13 @@ struct Gear3 {
       // the hook in a pass of its own, as in correct: the loops above then vectorise (fused
       // into the angular loop it cost ~2-4 % of a Gear step, same-run A/B, native build)
       GDEM_FOR_EACH_DISC_NOWAIT
-      for (std::size_t i = 0; i < n; ++i) after(i);
+      for (std::size_t i = first; i < n; ++i) after(i);
     }
   }
 
   template <bool R, class Before = NoDiscHook>
   static void correct(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
-                      Before&& before = {}) {
+                      Before&& before = {}, DiscRange r = {}) {
     // With D = (F/m - a_pred) dt^2/2, unscaled: r += c0 D, v += (c1 / dt) D, a += (2 c2 / dt^2) D,
     // b += (6 c3 / dt^3) D.
     const double kr = c0 * 0.5 * dt * dt, kv = c1 * 0.5 * dt, kb = 3.0 * c3 / dt;
@@ -147,9 +147,9 @@ struct Gear3 {
     // the hook in a pass of its own: fused into the corrector's loop it cost ~10 % of a Gear
     // step (same-run A/B, native build)
     const DiscArrays<R> q(p);  // (the pointers taken once)
-    const std::size_t n = q.n;
+    const std::size_t first = r.begin, n = r.end_of(q.n);
     GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < n; ++i) before(i);
+    for (std::size_t i = first; i < n; ++i) before(i);
     Vec2* const s = q.s;
     Vec2* const v = q.v;
     const Vec2* const f = q.f;
@@ -157,7 +157,7 @@ struct Gear3 {
     Vec2* const a = d.a.data();
     Vec2* const b = d.b.data();
     GDEM_FOR_EACH_DISC_NOWAIT
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t i = first; i < n; ++i) {
       const Vec2 da = inv_mass[i] * f[i] - a[i];
       s[i] += mr * da;
       v[i] += kv * da;
@@ -169,7 +169,7 @@ struct Gear3 {
       double* const alpha = d.angular.alpha.data();
       double* const beta = d.angular.beta.data();
       GDEM_FOR_EACH_DISC_NOWAIT
-      for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t i = first; i < n; ++i) {
         const double da = an.inv_inertia[i] * an.torque[i] - alpha[i];
         an.omega[i] += kv * da;
         alpha[i] += c2 * da;

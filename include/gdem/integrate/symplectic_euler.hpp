@@ -39,13 +39,15 @@ struct SymplecticEuler {
   static void initialise(Particles<R>&, Data<R>&, double) {}
 
   template <bool R, class After = NoDiscHook>
-  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv, After&& after = {}) {
-    drift(p, dt, h_inv, after);
+  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv, After&& after = {},
+                      DiscRange r = {}) {
+    drift(p, dt, h_inv, after, r);
   }
 
   template <bool R, class Before = NoDiscHook>
-  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {}) {
-    kick(p, dt, before);
+  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {},
+                      DiscRange r = {}) {
+    kick(p, dt, before, r);
   }
 };
 

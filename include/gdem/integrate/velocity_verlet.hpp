@@ -37,13 +37,15 @@ struct VelocityVerlet {
   static void initialise(Particles<R>&, Data<R>&, double) {}
 
   template <bool R, class After = NoDiscHook>
-  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv, After&& after = {}) {
-    kick_drift(p, 0.5 * dt, dt, h_inv, after);
+  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv, After&& after = {},
+                      DiscRange r = {}) {
+    kick_drift(p, 0.5 * dt, dt, h_inv, after, r);
   }
 
   template <bool R, class Before = NoDiscHook>
-  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {}) {
-    kick(p, 0.5 * dt, before);
+  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {},
+                      DiscRange r = {}) {
+    kick(p, 0.5 * dt, before, r);
   }
 };
 

@@ -106,11 +106,15 @@ inline State renumbered(const State& st, const std::vector<std::uint32_t>& perm)
 }
 
 /// The order that puts discs near in space near in memory: rows of cells about one mean
-/// diameter high, each row's cells along x (alternate rows reversed, so the path through
-/// the cell is continuous), discs in a cell in their present order. The contact kernel then
-/// finds a disc's neighbours in cache, and a team of threads (static blocks of discs and of
-/// the pair list) shares only the discs at its blocks' edges. Idempotent: a sorted state
-/// sorts to itself.
+/// diameter high, each row's cells along x, discs in a cell in their present order. The rows
+/// are taken folded, 0, R-1, 1, R-2, 2, ..., so that rows next to each other in the cell,
+/// the first and the last (across the periodic boundary) too, are at most two rows apart in
+/// memory; every other row is reversed, so the path through the cell is continuous. Every
+/// pair of neighbours is then within a few rows' discs of each other in the arrays (no pair
+/// spans the arrays, which one thread's waves rely on: Simulation::set_wavefront), the
+/// contact kernel finds a disc's neighbours in cache, and a team of threads (static blocks
+/// of discs and of the pair list) shares only the discs at its blocks' edges. Idempotent: a
+/// sorted state sorts to itself.
 inline std::vector<std::uint32_t> spatial_order(const State& st) {
   const std::size_t n = st.size();
   std::vector<std::uint32_t> perm(n);
@@ -131,7 +135,8 @@ inline std::vector<std::uint32_t> spatial_order(const State& st) {
     if (!u.allFinite()) continue;  // (refused elsewhere; here only kept from undefined casts)
     const long r = std::min(rows - 1, long(u.y() * double(rows)));
     const long c = std::min(cols - 1, long(u.x() * double(cols)));
-    key[i] = r * cols + (r % 2 ? cols - 1 - c : c);
+    const long row = 2 * r < rows ? 2 * r : 2 * (rows - 1 - r) + 1;  // (folded)
+    key[i] = row * cols + (row % 2 ? cols - 1 - c : c);
   }
   std::stable_sort(perm.begin(), perm.end(),
                    [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });

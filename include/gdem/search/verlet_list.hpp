@@ -52,22 +52,9 @@ class VerletList {
   /// overwrites what a slower thread still reads from the call before). Outside a team it
   /// runs whole.
   bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
-    if (!valid_ || s.size() != s_build_.size()) return true;
-    const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
-    // The criterion as 4 |h (s_i - s_i^build)|^2 >= margin^2: a count of the discs past it
-    // vectorises, where a running maximum does not (a non-finite displacement counts as
-    // none, as it did in the maximum; check_health reports it).
-    const double margin = skin() - stretch * (2.0 * r_max_ + skin());
-    if (margin <= 0.0) return true;  // (the same answer on every thread: no barrier)
-    const double limit2 = 0.25 * margin * margin;
-    const double h00 = h(0, 0), h01 = h(0, 1), h10 = h(1, 0), h11 = h(1, 1);
-    const double* const now = reinterpret_cast<const double*>(s.data());  // (x0 y0 x1 ...)
-    const double* const then = reinterpret_cast<const double*>(s_build_.data());
-    auto past = [=](std::size_t i) -> unsigned {
-      const double dx = now[2 * i] - then[2 * i], dy = now[2 * i + 1] - then[2 * i + 1];
-      const double rx = h00 * dx + h01 * dy, ry = h10 * dx + h11 * dy;
-      return rx * rx + ry * ry >= limit2;
-    };
+    const double limit2 = limit_squared(s.size(), h);
+    if (limit2 < 0.0) return true;  // (the same answer on every thread: no barrier)
+    const Past past(s, s_build_, h, limit2);
     unsigned count = 0;
     const std::size_t n = s.size();
     const auto team = std::size_t(parallel::team_size());
@@ -90,6 +77,19 @@ class VerletList {
     return count > 0;
   }
 
+  /// The same test for discs [begin, end) alone (the list's validity and the cell's stretch
+  /// for the whole): what one thread running steps as waves asks of each block it has moved
+  /// (Simulation::set_wavefront). Any block saying yes means needs_rebuild would.
+  bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h, std::size_t begin,
+                     std::size_t end) const {
+    const double limit2 = limit_squared(s.size(), h);
+    if (limit2 < 0.0) return true;
+    const Past past(s, s_build_, h, limit2);
+    unsigned count = 0;
+    for (std::size_t i = begin; i < end; ++i) count += past(i);
+    return count > 0;
+  }
+
   void build(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
              PairList& list) {
     builder_.build(s, radius, h, list);
@@ -101,6 +101,35 @@ class VerletList {
   }
 
  private:
+  // The criterion as 4 |h (s_i - s_i^build)|^2 >= margin^2, its right side for n discs in the
+  // cell h; negative where the list must be rebuilt whatever the discs (not built for them,
+  // or the stretch leaves no margin). A count of the discs past it vectorises, where a
+  // running maximum does not (a non-finite displacement counts as none, as it did in the
+  // maximum; check_health reports it).
+  double limit_squared(std::size_t n, const Mat2& h) const {
+    if (!valid_ || n != s_build_.size()) return -1.0;
+    const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
+    const double margin = skin() - stretch * (2.0 * r_max_ + skin());
+    return margin <= 0.0 ? -1.0 : 0.25 * margin * margin;
+  }
+  // Whether disc i is past the limit.
+  struct Past {
+    const double *now, *then;  // (x0 y0 x1 ...)
+    double h00, h01, h10, h11, limit2;
+    Past(const std::vector<Vec2>& s, const std::vector<Vec2>& s_build, const Mat2& h, double l2)
+        : now(reinterpret_cast<const double*>(s.data())),
+          then(reinterpret_cast<const double*>(s_build.data())),
+          h00(h(0, 0)),
+          h01(h(0, 1)),
+          h10(h(1, 0)),
+          h11(h(1, 1)),
+          limit2(l2) {}
+    unsigned operator()(std::size_t i) const {
+      const double dx = now[2 * i] - then[2 * i], dy = now[2 * i + 1] - then[2 * i + 1];
+      const double rx = h00 * dx + h01 * dy, ry = h10 * dx + h11 * dy;
+      return rx * rx + ry * ry >= limit2;
+    }
+  };
   CellList builder_;
   std::vector<Vec2> s_build_;
   Mat2 h_build_inv_ = Mat2::Identity();
