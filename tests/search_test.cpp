@@ -126,6 +126,12 @@ BOOST_AUTO_TEST_CASE(verlet_list_rebuilds_exactly_at_its_criterion) {
   };
   BOOST_TEST(!vl.needs_rebuild(moved(0.5 * skin * (1 - tight)), h));
   BOOST_TEST(vl.needs_rebuild(moved(0.5 * skin * (1 + tight)), h));
+  // the same test for a range of discs (one thread's waves): only a range holding disc 1
+  BOOST_TEST(vl.needs_rebuild(moved(0.5 * skin * (1 + tight)), h, 1, 2));
+  BOOST_TEST(vl.needs_rebuild(moved(0.5 * skin * (1 + tight)), h, 0, 3));
+  BOOST_TEST(!vl.needs_rebuild(moved(0.5 * skin * (1 + tight)), h, 0, 1));
+  BOOST_TEST(!vl.needs_rebuild(moved(0.5 * skin * (1 + tight)), h, 2, 3));
+  BOOST_TEST(!vl.needs_rebuild(moved(0.5 * skin * (1 - tight)), h, 1, 2));
   // a stretch eps along x: ||h' h^-1 - I||_F = eps
   const double eps = skin / (2 * r_max + skin);
   auto stretched = [&](double e) {
@@ -135,7 +141,8 @@ BOOST_AUTO_TEST_CASE(verlet_list_rebuilds_exactly_at_its_criterion) {
   };
   BOOST_TEST(!vl.needs_rebuild(s0, stretched(eps * (1 - tight))));
   BOOST_TEST(vl.needs_rebuild(s0, stretched(eps * (1 + tight))));
-  BOOST_TEST(vl.needs_rebuild(s0, stretched(2 * eps)));  // (no margin left at all)
+  BOOST_TEST(vl.needs_rebuild(s0, stretched(2 * eps)));        // (no margin left at all)
+  BOOST_TEST(vl.needs_rebuild(s0, stretched(2 * eps), 0, 0));  // (for every range)
   // half the margin used by each: disc 1 moved along y, which the stretch leaves alone
   auto s = s0;
   s[1].y() += 0.25 * skin * (1 - tight) / side;
@@ -144,6 +151,7 @@ BOOST_AUTO_TEST_CASE(verlet_list_rebuilds_exactly_at_its_criterion) {
   BOOST_TEST(vl.needs_rebuild(s, stretched(0.5 * eps)));
   vl.invalidate();
   BOOST_TEST(vl.needs_rebuild(s0, h));
+  BOOST_TEST(vl.needs_rebuild(s0, h, 0, 0));
 }
 
 BOOST_AUTO_TEST_CASE(verlet_list_follows_a_purely_affine_shear) {
