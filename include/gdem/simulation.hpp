@@ -1188,8 +1188,8 @@ class Simulation {
   struct KernelRun {
     KernelView w;
     Mat2 h;
-    double *pf, *pft;           // the entries' forces and tangential forces (pointers taken once)
-    std::size_t k0, next, end;  // next: the first entry not yet evaluated (a chunk's start)
+    double *pf, *pft;       // the entries' forces and tangential forces (pointers taken once)
+    std::size_t next, end;  // next: the first entry not yet evaluated (a chunk's start)
     DeepestContact deepest{};
     bool coincident = false;
     std::size_t ci = 0, cj = 0;
@@ -1223,7 +1223,6 @@ class Simulation {
                 h,
                 doubles(pair_force_),
                 nullptr,
-                k0,
                 k0,
                 k1};
     if constexpr (rotating) {
