@@ -262,7 +262,7 @@ class Simulation {
   /// spatial order (each disc's neighbours near it in the arrays: protocol::spatial_order):
   /// a round holds about `levels` times the discs that the list's widest entry spans. 0 or 1:
   /// one step at a time; `automatic` (the default): 4 from 65536 discs on (measured
-  /// 1.13-1.40x faster from 8·10⁴ to 10⁶ discs, 0.96-0.99x below 5·10⁴: README, Scaling),
+  /// 1.13-1.42x faster from 8·10⁴ to 10⁶ discs in two runs, 0.95-1.00x below: README, Scaling),
   /// one at a time below. Only where `wavefronts` (a fixed cell and the Verlet list); a team
   /// of threads steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
