@@ -11,12 +11,14 @@ each of those CPUs in turn, and the team is compared with the faster of them (a 
 machine's CPUs differ in speed from minute to minute); the median over the rounds. The
 one-thread columns are then the medians over all the pinned runs.
 
---wavefront L: also one thread with L steps in flight (gdem-bench --wavefront L, the same
-trajectory) at every point, run right after the step-by-step one in each round: its ns per
-particle-step (median) and its speed-up (the median of the rounds' ratios).
+--wavefront L[,L2...]: also one thread with L steps in flight (gdem-bench --wavefront L, the
+same trajectory) at every point, each run right after the step-by-step one in each round: its
+ns per particle-step (median) and its speed-up (the median of the rounds' ratios). L = auto:
+the library's own choice at each N (Simulation::set_wavefront; 1, one at a time, at small N),
+with the steps in flight it chose. Several: one set of columns each, in the same rounds.
 Usage: scaling.py --state FILE [--bench build/bench/gdem-bench] [--tiles 1,2,4,8,16,32]
                   [--runs 3] [--particle-steps 3e7] [--csv FILE] [--law frictional]
-                  [--team 2 | --wavefront 4]"""
+                  [--team 2 | --wavefront 4,auto]"""
 import argparse
 import csv
 import json
@@ -40,14 +42,17 @@ def main():
     ap.add_argument("--law", default="frictional")
     ap.add_argument("--csv")
     ap.add_argument("--team", type=int, default=0, help="threads of a team to compare (0: none)")
-    ap.add_argument("--wavefront", type=int, default=0,
-                    help="steps in flight of a one-thread variant to compare (0: none)")
+    ap.add_argument("--wavefront", default="",
+                    help="steps in flight of one-thread variants to compare, comma-separated"
+                         " (2 or more, or auto: the library's choice)")
     a = ap.parse_args()
     if a.team == 1 or a.team < 0:
         ap.error("--team: the threads of a team, 2 or more (0: no team)")
-    if a.wavefront == 1 or a.wavefront < 0:
-        ap.error("--wavefront: steps in flight, 2 or more (0: no such variant)")
-    if a.wavefront and a.team:
+    variants = [v for v in a.wavefront.split(",") if v and v != "0"]
+    for v in variants:
+        if v != "auto" and (not v.isdigit() or int(v) < 2):
+            ap.error(f"--wavefront {v}: steps in flight, 2 or more, or auto")
+    if variants and a.team:
         ap.error("--wavefront and --team: one comparison at a time")
     with open(a.state) as f:
         n0 = len(json.load(f)["discs"]["radius"])
@@ -70,8 +75,9 @@ def main():
         steps = max(20, int(a.particle_steps / n))
         runs = {o: [] for o in a.orders.split(",")}
         team = {o: [] for o in runs}  # (the team's speed over the faster pinned thread)
-        waves = {o: [] for o in runs}  # (the waved runs, and their speed over the plain one)
-        gain = {o: [] for o in runs}
+        # (per variant, the waved runs, and their speed over the plain run before them)
+        waves = {(o, v): [] for o in runs for v in variants}
+        gain = {(o, v): [] for o in runs for v in variants}
         for _ in range(a.runs):
             for order in runs:
                 if a.team > 1:
@@ -81,11 +87,13 @@ def main():
                     team[order].append(bench(k, order, steps, threads=a.team)[
                         "particle_steps_per_second"] / best)
                 else:
-                    runs[order].append(bench(k, order, steps))
-                    if a.wavefront:
-                        waves[order].append(bench(k, order, steps, wavefront=a.wavefront))
-                        gain[order].append(waves[order][-1]["particle_steps_per_second"] /
-                                           runs[order][-1]["particle_steps_per_second"])
+                    for v in variants or [None]:  # (a plain run before each variant's)
+                        runs[order].append(bench(k, order, steps))
+                        if v is None:
+                            continue
+                        waves[order, v].append(bench(k, order, steps, wavefront=v))
+                        gain[order, v].append(waves[order, v][-1]["particle_steps_per_second"] /
+                                              runs[order][-1]["particle_steps_per_second"])
         for order, rs in runs.items():
             rate = statistics.median(r["particle_steps_per_second"] for r in rs)
             rows.append(dict(n=n, order=order, steps=steps, particle_steps_per_second=rate,
@@ -97,30 +105,32 @@ def main():
                                 team_speedup=statistics.median(team[order]),
                                 team_speedup_min=min(team[order]),
                                 team_speedup_max=max(team[order]))
-            if waves[order]:
-                w = statistics.median(r["particle_steps_per_second"] for r in waves[order])
-                rows[-1].update(wavefront=a.wavefront, wavefront_ns_per_particle_step=1e9 / w,
-                                wavefront_speedup=statistics.median(gain[order]),
-                                wavefront_speedup_min=min(gain[order]),
-                                wavefront_speedup_max=max(gain[order]),
-                                wavefront_peak_rss_mb=max(r["peak_rss_mb"] for r in waves[order]))
+            for v in variants:
+                ws, g = waves[order, v], gain[order, v]
+                w = statistics.median(r["particle_steps_per_second"] for r in ws)
+                rows[-1].update({f"waves_{v}_levels": ws[0]["wavefront"],  # (as it ran)
+                                 f"waves_{v}_ns_per_particle_step": 1e9 / w,
+                                 f"waves_{v}_speedup": statistics.median(g),
+                                 f"waves_{v}_speedup_min": min(g),
+                                 f"waves_{v}_speedup_max": max(g),
+                                 f"waves_{v}_peak_rss_mb": max(r["peak_rss_mb"] for r in ws)})
     base = {r["order"]: r["ns_per_particle_step"] for r in rows if r["n"] == n0}
     extra = f" {a.team} threads / 1 (range) |" if a.team > 1 else ""
-    if a.wavefront:
-        extra = (f" {a.wavefront} in flight: ns per particle-step | relative to N = {n0} |"
-                 " speed-up (range) |")
+    for v in variants:
+        extra += (f" {v} in flight: steps | ns per particle-step | relative to N = {n0} |"
+                  " speed-up (range) |")
     print("| N | order | ns per particle-step | relative to N = %d | peak RSS (MB) |" % n0 + extra)
     print("| --- | --- | --- | --- | --- |" + " --- |" * extra.count("|"))
     for r in rows:
         r["relative"] = r["ns_per_particle_step"] / base[r["order"]]
         t = (f" {r['team_speedup']:.2f} ({r['team_speedup_min']:.2f}-{r['team_speedup_max']:.2f}) |"
              if a.team > 1 else "")
-        if a.wavefront:
-            wb = [x for x in rows if x["n"] == n0 and x["order"] == r["order"]][0]
-            t = (f" {r['wavefront_ns_per_particle_step']:.1f} |"
-                 f" {r['wavefront_ns_per_particle_step'] / wb['ns_per_particle_step']:.2f} |"
-                 f" {r['wavefront_speedup']:.2f} ({r['wavefront_speedup_min']:.2f}-"
-                 f"{r['wavefront_speedup_max']:.2f}) |")
+        for v in variants:
+            w = f"waves_{v}_"
+            t += (f" {r[w + 'levels']} | {r[w + 'ns_per_particle_step']:.1f} |"
+                  f" {r[w + 'ns_per_particle_step'] / base[r['order']]:.2f} |"
+                  f" {r[w + 'speedup']:.2f} ({r[w + 'speedup_min']:.2f}-"
+                  f"{r[w + 'speedup_max']:.2f}) |")
         print(f"| {r['n']} | {r['order']} | {r['ns_per_particle_step']:.1f} | "
               f"{r['relative']:.2f} | {r['peak_rss_mb']:.0f} |" + t)
     if a.csv:

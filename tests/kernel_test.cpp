@@ -177,13 +177,12 @@ BOOST_AUTO_TEST_CASE(coincident_discs_are_refused_by_the_vector_path) {
 
 namespace {
 
-// A triangular lattice of 40 x 50 discs of radius 0.45-0.49 at spacing 1 (gaps within the
-// list's skin) with random velocities of up to 0.5: the discs collide with their neighbours
-// and the list is rebuilt now and then, not every few steps. Renumbered in spatial order
-// (each disc's neighbours near it in the arrays).
+// A triangular lattice of 40 x 50 discs (or columns x rows) of radius 0.45-0.49 at spacing 1
+// (gaps within the list's skin) with random velocities of up to 0.5: the discs collide with
+// their neighbours and the list is rebuilt now and then, not every few steps. Renumbered in
+// spatial order (each disc's neighbours near it in the arrays), or else shuffled.
 template <class Law, class Step>
-auto lively_sample(Law law) {
-  const int columns = 40, rows = 50;
+auto lively_sample(Law law, int columns = 40, int rows = 50, bool spatial = true) {
   const double row_height = std::sqrt(3.0) / 2.0;
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -197,7 +196,9 @@ auto lively_sample(Law law) {
       st.v.push_back(0.5 * Vec2(u(rng), u(rng)));
       st.omega.push_back(0.0);
     }
-  st = protocol::renumbered(st, protocol::spatial_order(st));
+  std::vector<std::uint32_t> order = protocol::spatial_order(st);
+  if (!spatial) std::shuffle(order.begin(), order.end(), rng);
+  st = protocol::renumbered(st, order);
   return Simulation<Law, Step, cell::Fixed, search::VerletList>(
       std::move(law), cell::Fixed(st.h), search::VerletList(0.05),
       protocol::to_particles<Law::produces_torque>(st), 0.02 * std::sqrt(pi * 0.2 / 1e4));
@@ -266,10 +267,12 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(waves_are_the_step_by_step_run_bit_for_bit, Step, 
   waves_match_steps<Step>(contact::LinearFrictionless(frictionless));
 }
 
-BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_only) {
-  // The default, automatic: one step at a time below 65536 discs (measured slower there),
-  // 4 in flight above; a setting of 0 or 1 is one at a time.
-  auto sim = lively_sample<contact::LinearFrictional, integrate::VelocityVerlet>(frictional());
+BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
+  // The default, automatic: one step at a time below 32768 discs (measured slower there); a
+  // setting of 0 or 1 is one at a time.
+  using Law = contact::LinearFrictional;
+  using Step = integrate::VelocityVerlet;
+  auto sim = lively_sample<Law, Step>(frictional());
   using Sim = decltype(sim);
   BOOST_TEST(sim.wavefront() == Sim::automatic);
   BOOST_TEST(sim.wave_levels() == 1u);
@@ -281,12 +284,25 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_only) {
   BOOST_TEST(sim.wave_levels() == 5u);
   sim.run(20);
   BOOST_TEST(sim.wave_counts().rounds == 4u);
-  auto p = random_discs<false>(70000, 0.4, 0.6, 3);
-  Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Fixed,
-             search::VerletList>
-      large(contact::LinearFrictionless{}, cell::Fixed(square(300.0)), search::VerletList(0.05),
-            std::move(p), 1e-4);
-  BOOST_TEST(large.wave_levels() == 4u);
+  // Above, as many as keep a round's discs in the caches: each step trails the one before by
+  // the list's widest entry, so fewer steps where rows of the spatial order are longer, and
+  // none at all where the entries span the arrays (a mixed order).
+  const auto widest = [](const auto& s) {
+    std::uint32_t w = 0;
+    for (std::size_t k = 0; k < s.pairs().size(); ++k)
+      w = std::max(w, s.pairs().j[k] - s.pairs().i[k]);
+    return w;
+  };
+  const auto square = lively_sample<Law, Step>(frictional(), 200, 200);
+  const auto wide = lively_sample<Law, Step>(frictional(), 1000, 40);
+  const auto mixed = lively_sample<Law, Step>(frictional(), 200, 200, false);
+  BOOST_TEST_MESSAGE("widest entries: square " << widest(square) << ", wide " << widest(wide)
+                                               << ", mixed " << widest(mixed));
+  BOOST_TEST(widest(square) < widest(wide));
+  BOOST_TEST(square.wave_levels() > wide.wave_levels());
+  BOOST_TEST(wide.wave_levels() >= 2u);
+  BOOST_TEST(square.wave_levels() <= 12u);
+  BOOST_TEST(mixed.wave_levels() == 1u);
 }
 
 BOOST_AUTO_TEST_CASE(waves_need_a_fixed_cell_and_a_block_rebuild_test) {

@@ -261,10 +261,12 @@ class Simulation {
   /// the same bit for bit. It pays once the state outgrows the caches and the discs are in
   /// spatial order (each disc's neighbours near it in the arrays: protocol::spatial_order):
   /// a round holds about `levels` times the discs that the list's widest entry spans. 0 or 1:
-  /// one step at a time; `automatic` (the default): 4 from 65536 discs on (measured
-  /// 1.13-1.42x faster from 8·10⁴ to 10⁶ discs in two runs, 0.95-1.00x below: README, Scaling),
-  /// one at a time below. Only where `wavefronts` (a fixed cell and the Verlet list); a team
-  /// of threads steps one at a time.
+  /// one step at a time; `automatic` (the default): one at a time below 32768 discs (where the
+  /// state is in the caches anyway and a round's bookkeeping costs 3-5 %), and above as many
+  /// as keep about 24000 discs in a round, 2 to 12 (12 at N = 45369 to 80656, 9 at 181476, 4
+  /// at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries span too
+  /// much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a fixed
+  /// cell and the Verlet list); a team of threads steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
   void set_wavefront(std::size_t levels) {
     if (levels > 1 && levels != automatic && !wavefronts)
@@ -277,7 +279,13 @@ class Simulation {
   /// chooses for this many discs; 1 where waves cannot run).
   std::size_t wave_levels() const {
     if (!wavefronts) return 1;
-    if (wave_setting_ == automatic) return p_.size() >= 65536 ? 4 : 1;
+    if (wave_setting_ == automatic) {
+      if (p_.size() < wave_min_discs) return 1;
+      // (each step trails the one before by about the list's widest entry and a block; a
+      // list whose entries span much of the arrays leaves no room: one at a time)
+      const std::size_t levels = wave_in_flight / (gather_.widest + wave_block);
+      return levels < 2 ? 1 : std::min(levels, wave_max_levels);
+    }
     return std::max<std::size_t>(wave_setting_, 1);
   }
   /// Rounds run as waves, and rounds undone and stepped one by one (a rebuild of the list, or
@@ -603,6 +611,15 @@ class Simulation {
   }
   // Discs per block of a wave.
   static constexpr std::size_t wave_block = 256;
+  // The automatic choice of steps in flight (set_wavefront): from wave_min_discs discs on, as
+  // many as keep about wave_in_flight discs in a round, 2 to wave_max_levels. Measured on the
+  // A-0 packing tiled (frictional Verlet, native build, one CPU of this project's VM: 1 MB
+  // L2; docs/performance.md, "Steps in flight"): waves paid from 45369 discs on, not at
+  // 20164; the fastest rounds held 1.3-3·10⁴ discs (12 steps at N = 45369 to 181476, 6 at
+  // 5·10⁵ and 10⁶), and 4·10⁴ or more were slower.
+  static constexpr std::size_t wave_min_discs = 32768;
+  static constexpr std::size_t wave_in_flight = 24000;
+  static constexpr std::size_t wave_max_levels = 12;
   // Rounds run only while the list's last life (the steps between its two latest builds) is
   // at least this many rounds long; otherwise the steps run one by one (a granular gas).
   static constexpr std::size_t wave_patience = 8;
@@ -737,13 +754,16 @@ class Simulation {
     // per chunk of `chunk` entries: 1 + the largest j of the entries up to its end (the discs
     // a wave must have predicted before it evaluates the chunk)
     std::vector<std::uint32_t> chunk_reach;
-    bool valid = false;  ///< false after every change of the list
+    std::uint32_t widest = 0;  ///< the largest j - i of an entry (the discs it spans)
+    bool valid = false;        ///< false after every change of the list
     void build(const PairList& list, std::size_t n, std::size_t chunk) {
       chunk_reach.assign((list.size() + chunk - 1) / chunk, 0);
       std::uint32_t reach = 0;
+      widest = 0;
       for (std::size_t k = 0; k < list.size(); ++k) {
         reach = std::max(reach, list.j[k] + 1);
         chunk_reach[k / chunk] = reach;
+        widest = std::max(widest, list.j[k] - list.i[k]);
       }
       first_i.assign(n + 1, 0);
       first_j.assign(n + 1, 0);
