@@ -231,7 +231,7 @@ void require_same_run(const Sim& a, const Sim& b) {
 
 template <class Step, class Law>
 void waves_match_steps(Law law) {
-  for (std::size_t levels : {2u, 3u, 8u}) {
+  for (std::size_t levels : {2u, 3u, 8u, 12u}) {  // (12: the automatic choice's most)
     auto step_by_step = lively_sample<Law, Step>(law);
     auto waved = lively_sample<Law, Step>(law);
     waved.set_wavefront(levels);
