@@ -262,11 +262,11 @@ class Simulation {
   /// spatial order (each disc's neighbours near it in the arrays: protocol::spatial_order):
   /// a round holds about `levels` times the discs that the list's widest entry spans. 0 or 1:
   /// one step at a time; `automatic` (the default): one at a time below 32768 discs (where the
-  /// state is in the caches anyway and a round's bookkeeping costs 3-5 %), and above as many
-  /// as keep about 24000 discs in a round, 2 to 12 (12 at N = 45369 to 80656, 9 at 181476, 4
-  /// at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries span too
-  /// much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a fixed
-  /// cell and the Verlet list); a team of threads steps one at a time.
+  /// state is in the caches anyway and a round's bookkeeping costs 3-12 %), and above as many
+  /// as keep about 24000 discs in a round, 2 to 12 (12 at N = 45369 to 80656, 9 at 181476, 6
+  /// at 5·10⁵, 4 at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries
+  /// span too much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a
+  /// fixed cell and the Verlet list); a team of threads steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
   void set_wavefront(std::size_t levels) {
     if (levels > 1 && levels != automatic && !wavefronts)
