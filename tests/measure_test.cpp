@@ -56,6 +56,26 @@ BOOST_AUTO_TEST_CASE(stress_of_a_hand_built_configuration_equals_its_hand_comput
   BOOST_TEST(sim.contact_stress()(0, 0) == 22.5 / 16.0, tt::tolerance(round_off));
 }
 
+BOOST_AUTO_TEST_CASE(kinetic_stress_is_the_sum_of_m_v_v_over_every_disc) {
+  // The driver sums the kinetic part in lanes of partial sums (whole blocks of discs and a
+  // tail): 21 discs, two blocks and five left over, each with its own velocity.
+  auto p = test::random_discs<false>(21, 0.1, 0.2, 11, 2.0);
+  double xx = 0.0, xy = 0.0, yy = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    xx += p.mass[i] * p.v[i].x() * p.v[i].x();
+    xy += p.mass[i] * p.v[i].x() * p.v[i].y();
+    yy += p.mass[i] * p.v[i].y() * p.v[i].y();
+  }
+  const double area = 30.0 * 30.0;
+  const Sim sim(contact::LinearFrictionless{}, cell::Fixed(test::square(30.0)),
+                search::BruteForce{}, std::move(p), 1e-4);
+  const Mat2 kinetic = sim.stress() - sim.contact_stress();
+  BOOST_TEST(kinetic(0, 0) == xx / area, tt::tolerance(round_off));
+  BOOST_TEST(kinetic(0, 1) == xy / area, tt::tolerance(round_off));
+  BOOST_TEST(kinetic(1, 0) == xy / area, tt::tolerance(round_off));
+  BOOST_TEST(kinetic(1, 1) == yy / area, tt::tolerance(round_off));
+}
+
 BOOST_AUTO_TEST_CASE(void_ratio_is_cell_area_over_disc_area_minus_one) {
   const Sim sim = hand_built();
   const double solid = 5.0 * pi * 0.25;

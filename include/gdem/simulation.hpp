@@ -131,18 +131,32 @@ class Simulation {
   /// positive: f_c the force on j from i, l_c = r_j - r_i. The contact sum is accumulated
   /// while the forces are computed (at the positions the forces saw).
   Mat2 stress() const {
-    // four scalar sums (a Mat2 sum per disc stalls on store forwarding: the shear's cell
-    // evaluates this every step)
-    double kxx = 0.0, kxy = 0.0, kyx = 0.0, kyy = 0.0;
-    for (std::size_t i = 0; i < p_.size(); ++i) {
-      const double mx = p_.mass[i] * p_.v[i].x(), my = p_.mass[i] * p_.v[i].y();
-      kxx += mx * p_.v[i].x();
-      kxy += mx * p_.v[i].y();
-      kyx += my * p_.v[i].x();
-      kyy += my * p_.v[i].y();
+    // The kinetic part in `lanes` partial sums per component (disc i in lane i % lanes), added
+    // in lane order at the end: the shear's cell evaluates this every step, and one running
+    // sum per component is a chain of N dependent additions (a Mat2 sum per disc stalls on
+    // store forwarding). The same sums in the same order for any thread count.
+    constexpr std::size_t lanes = 8;
+    double xx[lanes] = {}, xy[lanes] = {}, yy[lanes] = {};
+    const double* const m = p_.mass.data();
+    const double* const v = reinterpret_cast<const double*>(p_.v.data());  // (x0 y0 x1 ...)
+    const std::size_t n = p_.size(), whole = n / lanes * lanes;
+    const auto add = [&](std::size_t i, std::size_t l) {
+      const double vx = v[2 * i], vy = v[2 * i + 1], mx = m[i] * vx, my = m[i] * vy;
+      xx[l] += mx * vx;
+      xy[l] += mx * vy;
+      yy[l] += my * vy;
+    };
+    for (std::size_t i = 0; i < whole; i += lanes)
+      for (std::size_t l = 0; l < lanes; ++l) add(i + l, l);
+    for (std::size_t i = whole; i < n; ++i) add(i, i - whole);
+    double kxx = 0.0, kxy = 0.0, kyy = 0.0;
+    for (std::size_t l = 0; l < lanes; ++l) {
+      kxx += xx[l];
+      kxy += xy[l];
+      kyy += yy[l];
     }
     Mat2 kin;
-    kin << kxx, kxy, kyx, kyy;
+    kin << kxx, kxy, kxy, kyy;  // (m v (x) v is symmetric)
     return (contact_virial_ + kin) / cell_.area();
   }
   /// The contact part alone, sum_c f_c (x) l_c / A.

@@ -20,11 +20,15 @@ using namespace gdem;
 namespace {
 constexpr double sigma0 = 1.0;
 // Held, the stress fluctuates about its target (a 256-disc packing under the cell's control:
-// about 2.5e-4 sigma0 rms from one check to the next, 5.3e-4 at most in 40 values): its mean
-// over the hold must be within 2e-4 (about 6 standard errors of a 20-check mean) and every
-// value within 2e-3 (8 rms; the old bound of 1e-3 on every value was 4 rms, and a rounding-
-// level change of the trajectory could cross it).
-constexpr double mean_tolerance = 2e-4, instant_tolerance = 2e-3;
+// about 2.5e-4 sigma0 rms from one check to the next), and now and then the packing
+// rearranges (a jump of sigma_xy), which throws a value out by up to 2.2e-3 before the
+// cell restores it. Five realisations of the frictional hold (seeds 4-8, after a rounding-
+// level change of the kinetic stress, 2026-12-17): every value within 4.6e-4 to 2.2e-3 of
+// sigma0, the 20-check mean within 2.3e-5 to 2.3e-4. Hence a mean within 5e-4 and every value
+// within 5e-3 (a controller aiming a tenth of a percent off fails the mean; one that does
+// not settle, both).
+// The earlier bounds, 2e-4 and 2e-3 (1e-3 before that), were set from one realisation.
+constexpr double mean_tolerance = 5e-4, instant_tolerance = 5e-3;
 
 template <class Sim>
 Sim compressed_gas(std::size_t side, double mu, std::uint64_t seed) {
@@ -58,8 +62,10 @@ BOOST_AUTO_TEST_CASE(frictional_compression_reaches_and_holds_the_target_stress)
   for (int check = 0; check < checks; ++check) {
     const Mat2 s = sim.stress() / sigma0;
     mean += s / checks;
-    BOOST_TEST(std::abs(s(0, 0) - 1.0) <= instant_tolerance, "check " << check);
-    BOOST_TEST(std::abs(s(1, 1) - 1.0) <= instant_tolerance, "check " << check);
+    BOOST_TEST(std::abs(s(0, 0) - 1.0) <= instant_tolerance,
+               "check " << check << ": sigma_xx - 1 = " << s(0, 0) - 1.0);
+    BOOST_TEST(std::abs(s(1, 1) - 1.0) <= instant_tolerance,
+               "check " << check << ": sigma_yy - 1 = " << s(1, 1) - 1.0);
     sim.run(2000);
   }
   BOOST_TEST_MESSAGE("held over 40000 steps: mean sigma_xx - 1 = "
