@@ -629,8 +629,8 @@ class Simulation {
   // many as keep about wave_in_flight discs in a round, 2 to wave_max_levels. Measured on the
   // A-0 packing tiled (frictional Verlet, native build, one CPU of this project's VM: 1 MB
   // L2; docs/performance.md, "Steps in flight"): waves paid from 45369 discs on, not at
-  // 20164; the fastest rounds held 1.3-3·10⁴ discs (12 steps at N = 45369 to 181476, 6 at
-  // 5·10⁵ and 10⁶), and 4·10⁴ or more were slower.
+  // 20164; the fastest rounds held about 1.6-3.2·10⁴ discs (12 steps at N = 45369 to
+  // 181476, 6 at 5·10⁵ and 10⁶), and 4·10⁴ or more were slower.
   static constexpr std::size_t wave_min_discs = 32768;
   static constexpr std::size_t wave_in_flight = 24000;
   static constexpr std::size_t wave_max_levels = 12;
