@@ -31,6 +31,7 @@ struct Options {
   int threads = 1;
   long wavefront = -1;  // steps in flight (Simulation::set_wavefront; -1: automatic)
   double mu = 0.5, kappa = 1e4, zeta = 0.7, dt_factor = 0.02, skin = 0.05, inertial = 5e-4;
+  double inner = search::VerletList::automatic;
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -40,7 +41,8 @@ struct Options {
       "  [--law frictional|frictionless]\n"
       "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
       "  [--cell fixed|shear] [--steps S] [--threads 1] [--wavefront auto|L] [--mu MU]\n"
-      "  [--kappa K] [--zeta Z] [--dt-factor F] [--skin D] [--inertial-number I] [--dump FILE]\n"
+      "  [--kappa K] [--zeta Z] [--dt-factor F] [--skin D] [--inner-skin D|auto]\n"
+      "  [--inertial-number I] [--dump FILE]\n"
       "Runs S steps from the state (a gdem state or a LAMMPS data file; tiled K x K: N K^2\n"
       "discs, the same packing) and prints {particle_steps_per_second, steps, wall_seconds,\n"
       "contacts, peak_rss_mb, ...}. --dump FILE first writes, from a separate run, the forces\n"
@@ -49,7 +51,10 @@ struct Options {
       "the protocol runner sorts them at every stage), in the file's (tiled) order, or\n"
       "shuffled at random (a long-mixed sample). --wavefront L: L steps in flight at once on\n"
       "one thread (a fixed cell and the Verlet list; the same trajectory; 0: one at a time;\n"
-      "auto, the default: the library's choice for N, Simulation::set_wavefront).\n",
+      "auto, the default: the library's choice for N, Simulation::set_wavefront).\n"
+      "--inner-skin: the skin of the list the Verlet list evaluates, filtered from its\n"
+      "candidates within --skin (auto, the default: chosen from the lists' lives; equal to\n"
+      "--skin: one level, a plain Verlet list).\n",
       why.c_str());
   std::exit(2);
 }
@@ -99,6 +104,8 @@ Options parse(int argc, char** argv) {
       o.dt_factor = num();
     else if (a == "--skin")
       o.skin = num();
+    else if (a == "--inner-skin")
+      o.inner = v == "auto" ? search::VerletList::automatic : num();
     else if (a == "--inertial-number")
       o.inertial = num();
     else
@@ -222,7 +229,11 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
   sim.run(std::size_t(o.steps));
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto c = measure::coordination(sim);
+  nlohmann::json inner = nullptr;  // (the Verlet list's: the skin of the list it evaluates)
+  if constexpr (requires { sim.search().inner_skin(); }) inner = sim.search().inner_skin();
   return {{"particle_steps_per_second", double(o.steps) * double(st.size()) / wall},
+          {"list_entries", sim.pairs().size()},
+          {"inner_skin", inner},
           {"steps", o.steps},
           {"wall_seconds", wall},
           {"rebuilds", built < 0 ? nlohmann::json(nullptr) : nlohmann::json(builds() - built)},
@@ -243,7 +254,7 @@ template <class Law, class Step>
 nlohmann::json with_cell(const Options& o, const protocol::State& st) {
   auto go = [&](auto cell) {
     if (o.search == "verlet")
-      return bench<Law, Step>(o, st, std::move(cell), search::VerletList(o.skin));
+      return bench<Law, Step>(o, st, std::move(cell), search::VerletList(o.skin, o.inner));
     return bench<Law, Step>(o, st, std::move(cell), search::CellList{});
   };
   if (o.cell == "fixed") return go(cell::Fixed(st.h));

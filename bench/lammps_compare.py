@@ -31,7 +31,9 @@
    spatially every 1000 steps by default); the agreement check keeps the file's order.
 6. Within gdem (the native build), against frictional velocity Verlet in a fixed cell, in the
    same alternating way: Gear 3, simple shear at constant sigma_n and I = 5e-4,
-   frictionless, two threads.
+   frictionless, two threads, and gdem's Verlet list in one level (its inner skin equal to
+   the skin, as LAMMPS's list; gdem's default evaluates a list filtered from the candidates
+   with a thinner skin, search::VerletList).
 """
 import argparse
 import json
@@ -282,7 +284,8 @@ def main():
     # alternating: Gear 3, simple shear at I = 5e-4, frictionless, two threads.
     fast = builds["native" if "native" in builds else "portable"][1]
     variants = {"base": [], "gear3": ["--integrator", "gear3"], "shear": ["--cell", "shear"],
-                "frictionless": ["--law", "frictionless"], "threads2": ["--threads", "2"]}
+                "frictionless": ["--law", "frictionless"], "threads2": ["--threads", "2"],
+                "one_level_list": ["--inner-skin", repr(a.skin)]}
     speeds = {v: [] for v in variants}
     for _ in range(a.runs):
         for v, extra in variants.items():

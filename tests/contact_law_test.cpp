@@ -136,16 +136,17 @@ BOOST_AUTO_TEST_CASE(history_is_erased_on_separation) {
   const Mat2 h = test::square(10.0);
   // Disc 1 slides past disc 0 along y while overlapping, then the pair is separated and
   // brought back: the spring restarts from zero.
-  // A Verlet list keeps the opened pair in the list: the driver itself must erase the spring.
+  // A Verlet list (one level: its list is its skin's) keeps the opened pair in the list: the
+  // driver itself must erase the spring.
   auto p = test::discs<true>(h, {{Vec2(4.0, 5.0), 0.5}, {Vec2(4.999, 5.0), 0.5, Vec2(0.0, 0.01)}});
   Simulation<Law, integrate::VelocityVerlet, cell::Fixed, search::VerletList> sim(
-      law, cell::Fixed(h), search::VerletList(0.5), std::move(p), 1e-4);
+      law, cell::Fixed(h), search::VerletList(0.5, 0.5), std::move(p), 1e-4);
   sim.run(10);
   BOOST_TEST(sim.history().size() == 1u);
   BOOST_TEST(sim.history()[0].u == 10 * 0.01 * 1e-4, boost::test_tools::tolerance(0.05));
   sim.particles().s[1].x() += 0.01;  // apart (0.1 in a cell of 10), still in the list
   sim.step();
-  BOOST_TEST(sim.pairs().size() == 1u);
+  BOOST_TEST_REQUIRE(sim.pairs().size() == 1u);
   BOOST_TEST(sim.history()[0].u == 0.0);
   sim.particles().s[1].x() -= 0.01;  // together again
   sim.step();

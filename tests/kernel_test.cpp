@@ -54,8 +54,9 @@ auto sheared_sim(Law law) {
   shear.velocity_gradient(0, 1) = 0.05;
   shear.mass = 1.0;
   cell::Controlled cell(sheared(l, 0.2), shear);
+  // (one level: the skin's pairs, apart, fill lanes that the selects must discard)
   Simulation<Law, Step, cell::Controlled, search::VerletList> sim(
-      std::move(law), cell, search::VerletList(0.1), std::move(p), 2e-4);
+      std::move(law), cell, search::VerletList(0.1, 0.1), std::move(p), 2e-4);
   return sim;
 }
 
@@ -180,9 +181,12 @@ namespace {
 // A triangular lattice of 40 x 50 discs (or columns x rows) of radius 0.45-0.49 at spacing 1
 // (gaps within the list's skin) with random velocities of up to 0.5: the discs collide with
 // their neighbours and the list is rebuilt now and then, not every few steps. Renumbered in
-// spatial order (each disc's neighbours near it in the arrays), or else shuffled.
+// spatial order (each disc's neighbours near it in the arrays), or else shuffled. The Verlet
+// list's inner skin: automatic, or `inner` (0.05, the skin: one level, the lattice's
+// neighbours listed from the start).
 template <class Law, class Step>
-auto lively_sample(Law law, int columns = 40, int rows = 50, bool spatial = true) {
+auto lively_sample(Law law, int columns = 40, int rows = 50, bool spatial = true,
+                   double inner = search::VerletList::automatic) {
   const double row_height = std::sqrt(3.0) / 2.0;
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -200,7 +204,7 @@ auto lively_sample(Law law, int columns = 40, int rows = 50, bool spatial = true
   if (!spatial) std::shuffle(order.begin(), order.end(), rng);
   st = protocol::renumbered(st, order);
   return Simulation<Law, Step, cell::Fixed, search::VerletList>(
-      std::move(law), cell::Fixed(st.h), search::VerletList(0.05),
+      std::move(law), cell::Fixed(st.h), search::VerletList(0.05, inner),
       protocol::to_particles<Law::produces_torque>(st), 0.02 * std::sqrt(pi * 0.2 / 1e4));
 }
 
@@ -246,10 +250,12 @@ void waves_match_steps(Law law) {
                               << " undone; " << waved.search().builds() << " list builds, "
                               << waved.pairs().size() << " entries");
     // Not vacuous: rounds ran as waves, and rounds met a rebuild and were undone; the list
-    // spans several chunks and blocks of discs.
+    // (the Verlet list's inner one, rebuilt from its candidates) spans several chunks and
+    // blocks of discs.
     BOOST_TEST(c.rounds > 5u);
     BOOST_TEST(c.undone > 0u);
-    BOOST_TEST(waved.pairs().size() > 16u * 128u);
+    BOOST_TEST(waved.search().candidate_builds() < waved.search().builds());
+    BOOST_TEST(waved.pairs().size() > 8u * 128u);
     BOOST_TEST(waved.particles().size() > 4u * 256u);
   }
 }
@@ -272,7 +278,7 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
   // setting of 0 or 1 is one at a time.
   using Law = contact::LinearFrictional;
   using Step = integrate::VelocityVerlet;
-  auto sim = lively_sample<Law, Step>(frictional());
+  auto sim = lively_sample<Law, Step>(frictional(), 40, 50, true, 0.05);
   using Sim = decltype(sim);
   BOOST_TEST(sim.wavefront() == Sim::automatic);
   BOOST_TEST(sim.wave_levels() == 1u);
@@ -293,9 +299,9 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
       w = std::max(w, s.pairs().j[k] - s.pairs().i[k]);
     return w;
   };
-  const auto square = lively_sample<Law, Step>(frictional(), 200, 200);
-  const auto wide = lively_sample<Law, Step>(frictional(), 1000, 40);
-  const auto mixed = lively_sample<Law, Step>(frictional(), 200, 200, false);
+  const auto square = lively_sample<Law, Step>(frictional(), 200, 200, true, 0.05);
+  const auto wide = lively_sample<Law, Step>(frictional(), 1000, 40, true, 0.05);
+  const auto mixed = lively_sample<Law, Step>(frictional(), 200, 200, false, 0.05);
   BOOST_TEST_MESSAGE("widest entries: square " << widest(square) << ", wide " << widest(wide)
                                                << ", mixed " << widest(mixed));
   BOOST_TEST(widest(square) < widest(wide));

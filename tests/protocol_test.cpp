@@ -45,6 +45,10 @@ BOOST_AUTO_TEST_CASE(a_valid_protocol_parses_with_its_defaults) {
   BOOST_TEST(std::get<protocol::CompressStage>(p.stages[2].spec).sigma0 == 1.0);
   BOOST_TEST(std::get<protocol::ShakeStage>(p.stages[1].spec).diameters == 2.0);
   BOOST_TEST(p.model.kn() == 1e4);
+  BOOST_TEST(p.inner_skin == 0.0);  // (automatic)
+  auto doc = minimal();
+  doc["neighbour_search"] = {{"type", "verlet"}, {"skin", 0.04}, {"inner_skin", 0.01}};
+  BOOST_TEST(protocol::parse_protocol(doc, ".").inner_skin == 0.01);
 }
 
 BOOST_AUTO_TEST_CASE(unknown_keys_are_errors_naming_their_path) {
@@ -80,6 +84,8 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
       {"/stages", json::array(), "$.stages", "no stages"},
       {"/stages/1/name", "a/b", "$.stages[1].name", "must be letters"},
       {"/stages/1/name", "..", "$.stages[1].name", "must be letters"},
+      {"/neighbour_search/inner_skin", 0.05, "$.neighbour_search.inner_skin", "must be <= 0.025"},
+      {"/neighbour_search/inner_skin", 0, "$.neighbour_search.inner_skin", "must be > 0"},
   };
   for (const auto& c : cases) {
     auto doc = minimal();

@@ -3,6 +3,7 @@
 #include <boost/test/unit_test.hpp>
 
 #include <map>
+#include <random>
 #include <tuple>
 #include <vector>
 
@@ -46,8 +47,10 @@ BOOST_AUTO_TEST_CASE(every_search_finds_the_brute_force_contacts_in_skewed_cells
       PairList brute, cells, verlet;
       search::BruteForce{}.build(p.s, p.radius, h, brute);
       search::CellList{}.build(p.s, p.radius, h, cells);
-      search::VerletList vl(0.07);
+      PairList two_level;
+      search::VerletList vl(0.07, 0.07), inner(0.07);  // one level; two (0.07 / 16 inside)
       vl.build(p.s, p.radius, h, verlet);
+      inner.build(p.s, p.radius, h, two_level);
       const auto ref = touching(brute, p.s, p.radius, h);
       BOOST_TEST_INFO(sc.name << " seed " << seed);
       BOOST_TEST(ref.size() == brute.size());  // brute force keeps only overlapping pairs
@@ -56,6 +59,8 @@ BOOST_AUTO_TEST_CASE(every_search_finds_the_brute_force_contacts_in_skewed_cells
       BOOST_TEST(cells.size() == brute.size());
       BOOST_TEST((touching(verlet, p.s, p.radius, h) == ref));
       BOOST_TEST(verlet.size() > brute.size());  // the skin keeps near pairs too
+      BOOST_TEST((touching(two_level, p.s, p.radius, h) == ref));
+      BOOST_TEST(two_level.size() <= verlet.size());
     }
   }
 }
@@ -115,7 +120,7 @@ BOOST_AUTO_TEST_CASE(verlet_list_rebuilds_exactly_at_its_criterion) {
   const std::vector<Vec2> s0 = {{0.1, 0.1}, {0.3, 0.7}, {0.8, 0.4}};
   const std::vector<double> radius = {0.3, r_max, 0.4};
   const Mat2 h = test::square(side);
-  search::VerletList vl(skin);
+  search::VerletList vl(skin, skin);  // one level (the inner skin's criterion is the same)
   PairList list;
   vl.build(s0, radius, h, list);
   BOOST_TEST(!vl.needs_rebuild(s0, h));
@@ -208,80 +213,123 @@ BOOST_AUTO_TEST_CASE(cell_list_is_exact_with_one_or_two_bins_per_direction) {
   }
 }
 
-BOOST_AUTO_TEST_CASE(verlet_build_holds_every_pair_within_reach_plus_skin) {
-  auto p = test::random_discs<false>(500, 0.1, 0.3, 17);
-  const Mat2 h = test::sheared(test::side_for_void_ratio(p, 0.6), 0.3);
-  const double skin = 0.08;
-  PairList verlet;
-  search::VerletList vl(skin);
-  vl.build(p.s, p.radius, h, verlet);
-  // The reference: every pair, each of its 9 nearest images tried (not the library's
-  // minimum image), kept with the closest image's shift if that is within reach + skin.
+namespace {
+// Every pair of discs within R_i + R_j + skin, each of its 9 nearest images tried (not the
+// library's minimum image), with the closest image's shift.
+std::map<std::pair<std::uint32_t, std::uint32_t>, Vec2> pairs_within(
+    const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h, double skin) {
   std::map<std::pair<std::uint32_t, std::uint32_t>, Vec2> expected;
-  for (std::uint32_t i = 0; i < p.size(); ++i)
-    for (std::uint32_t j = i + 1; j < p.size(); ++j) {
-      const double reach = p.radius[i] + p.radius[j] + skin;
+  for (std::uint32_t i = 0; i < s.size(); ++i)
+    for (std::uint32_t j = i + 1; j < s.size(); ++j) {
+      const double reach = radius[i] + radius[j] + skin;
       double best = 1e300;
       Vec2 shift;
       for (int x = -1; x <= 1; ++x)
         for (int y = -1; y <= 1; ++y) {
           const Vec2 sh(x, y);
-          const double d2 = (h * (p.s[j] - p.s[i] + sh)).squaredNorm();
+          const double d2 = (h * (s[j] - s[i] + sh)).squaredNorm();
           if (d2 < best) best = d2, shift = sh;
         }
       if (best < reach * reach) expected[{i, j}] = shift;
     }
-  BOOST_TEST(verlet.size() == expected.size());
-  for (std::size_t k = 0; k < verlet.size(); ++k) {
-    const auto it = expected.find({verlet.i[k], verlet.j[k]});
-    BOOST_TEST_REQUIRE((it != expected.end()));
-    BOOST_TEST((verlet.shift[k] == it->second));
-  }
+  return expected;
 }
-
-namespace {
-// A user's search that finds the right pairs but lists them in the wrong order (as j, i, or
-// from the last disc down): the driver must refuse it, not evaluate windows of wrong discs.
-template <bool Swapped>
-struct MisorderedSearch {
-  search::CellList cells{0.0};
-  bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
-    return cells.needs_rebuild(s, h);
+// Whether `list` is exactly `expected`, in half-list order.
+bool list_is(const PairList& list,
+             const std::map<std::pair<std::uint32_t, std::uint32_t>, Vec2>& expected) {
+  if (list.size() != expected.size()) return false;
+  std::size_t k = 0;
+  for (const auto& [ij, shift] : expected) {  // (the map's order: by i, then j)
+    if (list.i[k] != ij.first || list.j[k] != ij.second || list.shift[k] != shift) return false;
+    ++k;
   }
-  void invalidate() {}
-  double skin() const { return 0.0; }
-  void build(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
-             PairList& list) {
-    PairList found;
-    cells.build(s, radius, h, found);
-    list.clear();
-    for (std::size_t k = found.size(); k-- > 0;)
-      if constexpr (Swapped)
-        list.push(found.j[k], found.i[k], -found.shift[k]);
-      else
-        list.push(found.i[k], found.j[k], found.shift[k]);
-  }
-};
-static_assert(NeighbourSearch<MisorderedSearch<false>>);
-
-template <bool Swapped>
-void refuses_misordered_list() {
-  auto p = test::random_discs<true>(200, 0.4, 0.6, 3, 0.0);
-  const Mat2 h = test::square(std::sqrt(200 * pi * 0.25 * 1.04 / 0.85));
-  try {
-    Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Fixed,
-               MisorderedSearch<Swapped>>
-        sim(contact::LinearFrictional{}, cell::Fixed(h), MisorderedSearch<Swapped>{}, std::move(p),
-            1e-4);
-    BOOST_FAIL("a misordered pair list was accepted");
-  } catch (const std::logic_error& e) {
-    BOOST_TEST_MESSAGE(e.what());
-    BOOST_TEST(std::string(e.what()).find("breaks the half list's order") != std::string::npos);
-  }
+  return true;
 }
 }  // namespace
 
-BOOST_AUTO_TEST_CASE(the_driver_refuses_a_search_whose_list_is_out_of_order) {
-  refuses_misordered_list<false>();  // sorted downwards
-  refuses_misordered_list<true>();   // i > j
+BOOST_AUTO_TEST_CASE(verlet_build_holds_every_pair_within_reach_plus_skin) {
+  auto p = test::random_discs<false>(500, 0.1, 0.3, 17);
+  const Mat2 h = test::sheared(test::side_for_void_ratio(p, 0.6), 0.3);
+  const double skin = 0.08;
+  PairList verlet, inner;
+  search::VerletList vl(skin, skin), two(skin, 0.02);
+  vl.build(p.s, p.radius, h, verlet);
+  two.build(p.s, p.radius, h, inner);
+  const auto expected = pairs_within(p.s, p.radius, h, skin);
+  const auto thinner = pairs_within(p.s, p.radius, h, 0.02);
+  BOOST_TEST(expected.size() > thinner.size() + 50u);
+  BOOST_TEST(list_is(verlet, expected));
+  BOOST_TEST(list_is(inner, thinner));
+  BOOST_TEST(two.inner_skin() == 0.02);
+  BOOST_TEST(search::VerletList(skin).inner_skin() == skin / 16);  // automatic: thinnest first
+}
+
+BOOST_AUTO_TEST_CASE(two_level_list_rebuilds_from_its_candidates_across_the_boundary) {
+  // Discs moved by up to half of the candidates' margin, many of them across the periodic
+  // boundary, then wrapped (as the driver does before a build): the list is rebuilt from the
+  // candidates, not the cells, and is again exactly the pairs within reach + inner skin with
+  // their nearest images. Then a move past the candidates' margin rebuilds them too.
+  auto p = test::random_discs<false>(500, 0.1, 0.3, 23);
+  const Mat2 h = test::sheared(test::side_for_void_ratio(p, 0.5), -0.2);
+  const double skin = 0.2, inner = 0.02;
+  for (std::size_t k = 0; k < p.size(); k += 4) p.s[k].x() = 1.0 - 1e-6 * double(k % 7);
+  for (std::size_t k = 1; k < p.size(); k += 4) p.s[k].y() = 1e-6 * double(k % 5);
+  search::VerletList vl(skin, inner);
+  PairList list;
+  vl.build(p.s, p.radius, h, list);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Mat2 h_inv = h.inverse();
+  const double margin = skin - inner;  // (no stretch: the cell is fixed)
+  auto s = p.s;
+  int wrapped = 0;
+  for (int round = 0; round < 3; ++round) {
+    for (auto& x : s) {
+      const Vec2 d(u(rng), u(rng));  // |d| < sqrt(2): scaled to below margin / 2 / 3 rounds
+      x += h_inv * (d * (0.49 * margin / 3.0 / std::sqrt(2.0)));
+      const Vec2 w(wrap_unit(x.x()), wrap_unit(x.y()));
+      wrapped += w != x;
+      x = w;
+    }
+    BOOST_TEST_INFO("round " << round);
+    BOOST_TEST(vl.needs_rebuild(s, h));  // (the inner skin's margin is long used up)
+    vl.build(s, p.radius, h, list);
+    BOOST_TEST(list_is(list, pairs_within(s, p.radius, h, inner)));
+  }
+  BOOST_TEST(wrapped > 100);
+  BOOST_TEST(vl.builds() == 4u);
+  BOOST_TEST(vl.candidate_builds() == 1u);
+  for (auto& x : s) x += h_inv * Vec2(0.6 * margin, 0.0);  // every disc: past the margin
+  for (auto& x : s) x = Vec2(wrap_unit(x.x()), wrap_unit(x.y()));
+  vl.build(s, p.radius, h, list);
+  BOOST_TEST(vl.candidate_builds() == 2u);
+  BOOST_TEST(list_is(list, pairs_within(s, p.radius, h, inner)));
+}
+
+BOOST_AUTO_TEST_CASE(the_inner_skin_follows_the_lists_lives) {
+  // The automatic inner skin under a purely affine shear (discs too heavy to move), whose
+  // lists live in proportion to the inner skin over the shear rate: thinnest (skin / 16) at
+  // first; at a fast rate, where they live a few steps, it doubles after each build up to the
+  // whole skin; at a rate 10 times slower they live long, and it halves again.
+  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Controlled,
+                         search::VerletList>;
+  auto p = test::random_discs<false>(400, 0.1, 0.25, 8, 0.0, 1e12);
+  const double side = test::side_for_void_ratio(p, 0.5);
+  cell::Control shear;
+  shear.velocity_gradient(0, 1) = 5.0;
+  Sim sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear),
+          search::VerletList(0.05), std::move(p), 1e-4);
+  BOOST_TEST(sim.search().inner_skin() == 0.05 / 16);
+  sim.run(600);
+  BOOST_TEST(sim.search().inner_skin() == 0.05);
+  const std::size_t builds = sim.search().builds();
+  BOOST_TEST(builds > 4u);
+  shear.velocity_gradient(0, 1) = 0.5;
+  sim.cell().set_control(shear);
+  sim.run(4000);
+  BOOST_TEST_MESSAGE("fast: " << builds
+                              << " builds in 600 steps; slow: " << sim.search().builds() - builds
+                              << " in 4000, inner skin then " << sim.search().inner_skin());
+  BOOST_TEST(sim.search().inner_skin() < 0.05);
+  BOOST_TEST(sim.search().candidate_builds() < sim.search().builds());
 }

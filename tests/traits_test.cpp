@@ -101,8 +101,9 @@ BOOST_AUTO_TEST_CASE(a_frictionless_run_allocates_no_history_and_no_spin) {
   prep::LatticeSpec spec;
   spec.nx = spec.ny = 8;
   auto sample = prep::square_lattice<false>(spec);
-  Frictionless sim(contact::LinearFrictionless{}, cell::Fixed(sample.h), search::VerletList(0.05),
-                   sample.particles, 1e-4);
+  // (one level: the lattice's neighbours, apart, are in the list)
+  Frictionless sim(contact::LinearFrictionless{}, cell::Fixed(sample.h),
+                   search::VerletList(0.05, 0.05), sample.particles, 1e-4);
   sim.run(10);
   BOOST_TEST(sim.pairs().size() > 0u);
   static_assert(std::is_same_v<std::remove_cvref_t<decltype(sim.history())>, detail::NoStorage>);

@@ -186,7 +186,8 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
 /// driver's own barrier, then the rebuild). Optional: `s.needs_rebuild(pos, h, begin, end)`,
 /// the same test for discs [begin, end) alone (true for every block where the whole test
 /// would be true for the list or the cell as a whole), which lets one thread run steps as
-/// waves (Simulation::set_wavefront).
+/// waves (Simulation::set_wavefront). Optional: `s.note_step(step)`, told the driver's step
+/// count before each build (VerletList chooses its inner skin from the lists' lives).
 template <class S>
 concept NeighbourSearch = requires(S& s, const S& cs, const std::vector<Vec2>& pos,
                                    const std::vector<double>& radius, const Mat2& h,

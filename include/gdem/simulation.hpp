@@ -350,6 +350,7 @@ class Simulation {
     if (steps_ > built_at_) list_life_ = steps_ - built_at_;
     built_at_ = steps_;
     for (auto& s : p_.s) s = Vec2(wrap_unit(s.x()), wrap_unit(s.y()));
+    if constexpr (requires { search_.note_step(steps_); }) search_.note_step(steps_);
     search_.build(p_.s, p_.radius, cell_.h(), new_pairs_);
     if constexpr (stores_history) {
       carry_over(pairs_, history_, new_pairs_, new_history_);

@@ -108,6 +108,7 @@ struct Protocol {
   Integrator integrator = Integrator::gear3;
   SearchKind search = SearchKind::verlet;
   double skin = 0.025;                    ///< Verlet-list skin (length)
+  double inner_skin = 0.0;                ///< its inner list's skin; 0: automatic
   double dt_factor = 0.02;                ///< dt = dt_factor sqrt(m_min / kN)
   std::size_t record_every_steps = 2000;  ///< time-series row interval outside shear
   double max_overlap = 0.1;          ///< a deeper overlap (of the smaller radius) stops the run
@@ -330,6 +331,8 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     p.search = ns.string("type", "verlet", {"verlet", "cell"}) == "verlet" ? SearchKind::verlet
                                                                            : SearchKind::cell;
     p.skin = ns.number("skin", p.skin, 0.0, HUGE_VAL, p.search == SearchKind::verlet);
+    if (p.search == SearchKind::verlet)
+      p.inner_skin = ns.number("inner_skin", p.inner_skin, 0.0, p.skin, true);
     ns.finish();
   }
   p.dt_factor = root.number("dt_factor", p.dt_factor, 0.0, 1.0, true);

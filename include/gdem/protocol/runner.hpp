@@ -257,7 +257,8 @@ class Runner {
 
   Search make_search() const {
     if constexpr (std::is_same_v<Search, search::VerletList>)
-      return search::VerletList(p_.skin);
+      return search::VerletList(
+          p_.skin, p_.inner_skin > 0.0 ? p_.inner_skin : search::VerletList::automatic);
     else
       return Search{};
   }

@@ -1,7 +1,10 @@
-// Verlet neighbour list: a cell-list build with a skin, rebuilt only when discs moved enough.
+// Verlet neighbour list in two levels: candidates from a cell list with the skin, and the list
+// the kernel evaluates, filtered from them with a thinner skin; each rebuilt only when needed.
 #pragma once
 
 #include <algorithm>
+#include <cmath>
+#include <stdexcept>
 #include <vector>
 
 #include "gdem/concepts.hpp"
@@ -11,26 +14,68 @@
 
 namespace gdem::search {
 
-/// Verlet list with skin delta. Built by a cell list with range R_i + R_j + delta, and
-/// reused until a contact could be missing:
+/// Verlet list with skin delta, in two levels. Candidates: every pair within R_i + R_j +
+/// delta, found by a cell list. The list the driver evaluates: the candidates within
+/// R_i + R_j + delta_in, for an inner skin delta_in <= delta, filtered from the candidates
+/// (one pass over them) while they still hold every such pair. Each level is reused until it
+/// could miss a pair that the level below needs:
 ///
-///   2 max_i |h (s_i - s_i^build)| + ||h h_build^-1 - I||_F (2 R_max + delta) >= delta
+///   the list:       2 max_i |h (s_i - s_i^list)| + ||h h_list^-1 - I||_F (2 R_max + delta_in)
+///                   >= delta_in
+///   the candidates: 2 max_i |h (s_i - s_i^cand)| + ||h h_cand^-1 - I||_F (2 R_max + delta)
+///                   >= delta - delta_in
 ///
 /// The first term bounds the fluctuating displacement of two discs, the second the affine
 /// stretch of any pair vector by the cell's deformation since the build (a pair farther
 /// than 2 R_max + delta at the build cannot then come closer than R_i + R_j). Positions
-/// are not wrapped between builds, so s - s^build is the true displacement.
+/// are not wrapped between builds, so s - s^build is the true displacement; the driver wraps
+/// them before every build, and the candidates' references and image shifts follow (a disc
+/// moves far less than half the cell between builds).
+///
+/// A pair in the skin costs the contact kernel as much as a touching one, and in a dense
+/// packing a skin of 0.05 d holds a third more pairs than touch; a list rebuilt from the
+/// candidates costs a few steps. The inner skin is therefore chosen from the lists' lives
+/// (`automatic`, the default): delta / 2^k, k from 0 to 4, starting at delta / 16; after a
+/// list that lived fewer than `short_life` steps the inner skin doubles, after one that lived
+/// more than `long_life` it halves. It depends only on the steps between builds (the driver
+/// tells the step, `note_step`), so a run's trajectory does not depend on timing or threads.
+/// A given inner skin (delta_in = delta: one level, as a plain Verlet list) is kept as given.
+/// Which pairs the list holds never depends on when the candidates were built: they are the
+/// pairs within R_i + R_j + delta_in at the list's build, with their nearest image.
 class VerletList {
  public:
-  explicit VerletList(double skin) : builder_(skin) {
+  static constexpr double automatic = -1.0;
+  /// The adaptive rule's bounds on a list's life, in steps: shorter, it rebuilds too often
+  /// for its savings (a rebuild from the candidates costs about 2-3 steps at N = 5041, and a
+  /// round of waves that meets one is undone); longer, a thinner skin is affordable.
+  static constexpr std::size_t short_life = 100, long_life = 800, thinnest = 4;
+
+  explicit VerletList(double skin, double inner = automatic)
+      : builder_(skin), adaptive_(inner == automatic), level_(adaptive_ ? thinnest : 0) {
     if (!(skin > 0.0)) throw std::invalid_argument("search: a Verlet list needs a positive skin");
+    if (!adaptive_ && !(inner > 0.0 && inner <= skin))
+      throw std::invalid_argument("search: a Verlet list's inner skin must be in (0, skin]");
+    inner_ = adaptive_ ? std::ldexp(skin, -int(level_)) : inner;
   }
 
   double skin() const { return builder_.skin(); }
-  void invalidate() { valid_ = false; }
+  /// The skin of the list the driver evaluates (<= skin()).
+  double inner_skin() const { return inner_; }
+  void invalidate() {
+    valid_ = false;
+    candidates_valid_ = false;
+  }
   std::size_t builds() const { return builds_; }
+  /// How many of the builds also rebuilt the candidates from the cells.
+  std::size_t candidate_builds() const { return candidate_builds_; }
+  /// The step at which the next build happens (the driver's count), for the adaptive rule.
+  void note_step(std::size_t step) {
+    step_ = step;
+    noted_ = true;
+  }
 
-  /// The reference of the displacement criterion, kept by checkpoints (io/archive.hpp).
+  /// The reference of the displacement criterion, kept by checkpoints (io/archive.hpp); the
+  /// candidates are not kept (rebuilt after loading: the list does not depend on them).
   template <class Ar>
   void visit_state(Ar& ar) {
     ar("s_build", s_build_);
@@ -38,6 +83,13 @@ class VerletList {
     ar("r_max", r_max_);
     ar("valid", valid_);
     ar("builds", builds_);
+    ar("inner_level", level_);
+    ar("built_step", built_step_);
+    if constexpr (Ar::loading) {
+      ar.require(level_ <= thinnest, "inner_level", "must be at most 4");
+      if (adaptive_) inner_ = std::ldexp(skin(), -int(level_));
+      candidates_valid_ = false;
+    }
   }
 
   /// Told the size of a team of threads before it starts (Simulation::set_threads > 1).
@@ -92,10 +144,30 @@ class VerletList {
 
   void build(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
              PairList& list) {
-    builder_.build(s, radius, h, list);
+    if (adaptive_ && valid_ && noted_ && step_ >= built_step_) {  // (retired by its criterion)
+      const std::size_t life = step_ - built_step_;
+      if (life < short_life && level_ > 0) --level_;
+      if (life > long_life && level_ < thinnest) ++level_;
+      inner_ = std::ldexp(skin(), -int(level_));
+    }
+    r_max_ = radius.empty() ? 0.0 : *std::max_element(radius.begin(), radius.end());
+    if (inner_ >= skin()) {
+      builder_.build(s, radius, h, list);
+      candidates_valid_ = false;
+    } else {
+      if (!candidates_hold(s, h)) {
+        builder_.build(s, radius, h, candidates_);
+        s_cand_ = s;
+        h_cand_inv_ = h.inverse();
+        candidates_valid_ = true;
+        ++candidate_builds_;
+      }
+      filter(s, radius, h, list);
+    }
     s_build_ = s;
     h_build_inv_ = h.inverse();
-    r_max_ = radius.empty() ? 0.0 : *std::max_element(radius.begin(), radius.end());
+    built_step_ = step_;
+    noted_ = false;
     valid_ = true;
     ++builds_;
   }
@@ -109,8 +181,38 @@ class VerletList {
   double limit_squared(std::size_t n, const Mat2& h) const {
     if (!valid_ || n != s_build_.size()) return -1.0;
     const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
-    const double margin = skin() - stretch * (2.0 * r_max_ + skin());
+    const double margin = inner_ - stretch * (2.0 * r_max_ + inner_);
     return margin <= 0.0 ? -1.0 : 0.25 * margin * margin;
+  }
+  // Whether the candidates still hold every pair within R_i + R_j + inner_ (the criterion
+  // above); if so, their references and shifts are moved to the discs as the driver wrapped
+  // them: disc d's integer offset c_d = round(s_d - s_d^cand) (its true displacement is far
+  // below half the cell), s^cand += c, shift_k += c_i - c_j.
+  bool candidates_hold(const std::vector<Vec2>& s, const Mat2& h) {
+    if (!candidates_valid_ || s.size() != s_cand_.size()) return false;
+    const double stretch = (h * h_cand_inv_ - Mat2::Identity()).norm();
+    const double margin = skin() - inner_ - stretch * (2.0 * r_max_ + skin());
+    if (margin <= 0.0) return false;
+    wrap_.resize(s.size());
+    for (std::size_t d = 0; d < s.size(); ++d) {
+      wrap_[d] = (s[d] - s_cand_[d]).array().round().matrix();
+      if (4.0 * (h * (s[d] - s_cand_[d] - wrap_[d])).squaredNorm() >= margin * margin) return false;
+    }
+    for (std::size_t d = 0; d < s.size(); ++d) s_cand_[d] += wrap_[d];
+    for (std::size_t k = 0; k < candidates_.size(); ++k)
+      candidates_.shift[k] += wrap_[candidates_.i[k]] - wrap_[candidates_.j[k]];
+    return true;
+  }
+  // The candidates within R_i + R_j + inner_, in their order (sorted).
+  void filter(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
+              PairList& list) const {
+    list.clear();
+    for (std::size_t k = 0; k < candidates_.size(); ++k) {
+      const auto i = candidates_.i[k], j = candidates_.j[k];
+      const double reach = radius[i] + radius[j] + inner_;
+      if ((h * (s[j] - s[i] + candidates_.shift[k])).squaredNorm() < reach * reach)
+        list.push(i, j, candidates_.shift[k]);
+    }
   }
   // Whether disc i is past the limit.
   struct Past {
@@ -131,11 +233,21 @@ class VerletList {
     }
   };
   CellList builder_;
+  bool adaptive_;
+  std::size_t level_;  ///< inner_ = skin / 2^level_ (adaptive)
+  double inner_;
   std::vector<Vec2> s_build_;
   Mat2 h_build_inv_ = Mat2::Identity();
   double r_max_ = 0.0;
   bool valid_ = false;
   std::size_t builds_ = 0;
+  std::size_t step_ = 0, built_step_ = 0;  ///< the driver's step now and at the list's build
+  bool noted_ = false;                     ///< whether step_ was told since the last build
+  PairList candidates_;                    ///< the pairs within R_i + R_j + skin
+  std::vector<Vec2> s_cand_, wrap_;        ///< their reference, and each disc's wrap (scratch)
+  Mat2 h_cand_inv_ = Mat2::Identity();
+  bool candidates_valid_ = false;
+  std::size_t candidate_builds_ = 0;
   struct alignas(64) Slot {  // (a cache line each: only its thread writes it)
     unsigned past[2] = {0, 0};
     unsigned calls = 0;
