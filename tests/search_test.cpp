@@ -48,7 +48,7 @@ BOOST_AUTO_TEST_CASE(every_search_finds_the_brute_force_contacts_in_skewed_cells
       search::BruteForce{}.build(p.s, p.radius, h, brute);
       search::CellList{}.build(p.s, p.radius, h, cells);
       PairList two_level;
-      search::VerletList vl(0.07, 0.07), inner(0.07);  // one level; two (0.07 / 16 inside)
+      search::VerletList vl(0.07, 0.07), inner(0.07);  // one level; two (0.07 / 32 inside)
       vl.build(p.s, p.radius, h, verlet);
       inner.build(p.s, p.radius, h, two_level);
       const auto ref = touching(brute, p.s, p.radius, h);
@@ -261,7 +261,7 @@ BOOST_AUTO_TEST_CASE(verlet_build_holds_every_pair_within_reach_plus_skin) {
   BOOST_TEST(list_is(verlet, expected));
   BOOST_TEST(list_is(inner, thinner));
   BOOST_TEST(two.inner_skin() == 0.02);
-  BOOST_TEST(search::VerletList(skin).inner_skin() == skin / 16);  // automatic: thinnest first
+  BOOST_TEST(search::VerletList(skin).inner_skin() == skin / 32);  // automatic: thinnest first
 }
 
 BOOST_AUTO_TEST_CASE(two_level_list_rebuilds_from_its_candidates_across_the_boundary) {
@@ -308,7 +308,7 @@ BOOST_AUTO_TEST_CASE(two_level_list_rebuilds_from_its_candidates_across_the_boun
 
 BOOST_AUTO_TEST_CASE(the_inner_skin_follows_the_lists_lives) {
   // The automatic inner skin under a purely affine shear (discs too heavy to move), whose
-  // lists live in proportion to the inner skin over the shear rate: thinnest (skin / 16) at
+  // lists live in proportion to the inner skin over the shear rate: thinnest (skin / 32) at
   // first; at a fast rate, where they live a few steps, it doubles after each build up to the
   // whole skin; at a rate 10 times slower they live long, and it halves again.
   using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Controlled,
@@ -319,7 +319,7 @@ BOOST_AUTO_TEST_CASE(the_inner_skin_follows_the_lists_lives) {
   shear.velocity_gradient(0, 1) = 5.0;
   Sim sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear),
           search::VerletList(0.05), std::move(p), 1e-4);
-  BOOST_TEST(sim.search().inner_skin() == 0.05 / 16);
+  BOOST_TEST(sim.search().inner_skin() == 0.05 / 32);
   sim.run(600);
   BOOST_TEST(sim.search().inner_skin() == 0.05);
   const std::size_t builds = sim.search().builds();

@@ -35,7 +35,7 @@ namespace gdem::search {
 /// A pair in the skin costs the contact kernel as much as a touching one, and in a dense
 /// packing a skin of 0.05 d holds a third more pairs than touch; a list rebuilt from the
 /// candidates costs a few steps. The inner skin is therefore chosen from the lists' lives
-/// (`automatic`, the default): delta / 2^k, k from 0 to 4, starting at delta / 16; after a
+/// (`automatic`, the default): delta / 2^k, k from 0 to 5, starting at delta / 32; after a
 /// list that lived fewer than `short_life` steps the inner skin doubles, after one that lived
 /// more than `long_life` it halves. It depends only on the steps between builds (the driver
 /// tells the step, `note_step`), so a run's trajectory does not depend on timing or threads.
@@ -48,7 +48,7 @@ class VerletList {
   /// The adaptive rule's bounds on a list's life, in steps: shorter, it rebuilds too often
   /// for its savings (a rebuild from the candidates costs about 2-3 steps at N = 5041, and a
   /// round of waves that meets one is undone); longer, a thinner skin is affordable.
-  static constexpr std::size_t short_life = 100, long_life = 800, thinnest = 4;
+  static constexpr std::size_t short_life = 100, long_life = 800, thinnest = 5;
 
   explicit VerletList(double skin, double inner = automatic)
       : builder_(skin), adaptive_(inner == automatic), level_(adaptive_ ? thinnest : 0) {
@@ -86,7 +86,7 @@ class VerletList {
     ar("inner_level", level_);
     ar("built_step", built_step_);
     if constexpr (Ar::loading) {
-      ar.require(level_ <= thinnest, "inner_level", "must be at most 4");
+      ar.require(level_ <= thinnest, "inner_level", "must be at most 5");
       if (adaptive_) inner_ = std::ldexp(skin(), -int(level_));
       candidates_valid_ = false;
     }
