@@ -194,25 +194,44 @@ class VerletList {
     const double margin = skin() - inner_ - stretch * (2.0 * r_max_ + skin());
     if (margin <= 0.0) return false;
     wrap_.resize(s.size());
+    unsigned past = 0, wrapped = 0;
     for (std::size_t d = 0; d < s.size(); ++d) {
-      wrap_[d] = (s[d] - s_cand_[d]).array().round().matrix();
-      if (4.0 * (h * (s[d] - s_cand_[d] - wrap_[d])).squaredNorm() >= margin * margin) return false;
+      // (s in [0, 1) and s^cand within a true displacement of it: c is -1, 0 or 1)
+      const Vec2 ds = s[d] - s_cand_[d];
+      const Vec2 c(double(ds.x() > 0.5) - double(ds.x() < -0.5),
+                   double(ds.y() > 0.5) - double(ds.y() < -0.5));
+      wrap_[d] = c;
+      wrapped += c.x() != 0.0 || c.y() != 0.0;
+      past += 4.0 * (h * (ds - c)).squaredNorm() >= margin * margin;
     }
-    for (std::size_t d = 0; d < s.size(); ++d) s_cand_[d] += wrap_[d];
-    for (std::size_t k = 0; k < candidates_.size(); ++k)
-      candidates_.shift[k] += wrap_[candidates_.i[k]] - wrap_[candidates_.j[k]];
+    if (past > 0) return false;
+    if (wrapped > 0) {
+      for (std::size_t d = 0; d < s.size(); ++d) s_cand_[d] += wrap_[d];
+      for (std::size_t k = 0; k < candidates_.size(); ++k)
+        candidates_.shift[k] += wrap_[candidates_.i[k]] - wrap_[candidates_.j[k]];
+    }
     return true;
   }
   // The candidates within R_i + R_j + inner_, in their order (sorted).
   void filter(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
               PairList& list) const {
-    list.clear();
-    for (std::size_t k = 0; k < candidates_.size(); ++k) {
+    // (written in place, then kept or overwritten: no branch on the distance)
+    const std::size_t m = candidates_.size();
+    list.i.resize(m);
+    list.j.resize(m);
+    list.shift.resize(m);
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < m; ++k) {
       const auto i = candidates_.i[k], j = candidates_.j[k];
       const double reach = radius[i] + radius[j] + inner_;
-      if ((h * (s[j] - s[i] + candidates_.shift[k])).squaredNorm() < reach * reach)
-        list.push(i, j, candidates_.shift[k]);
+      list.i[n] = i;
+      list.j[n] = j;
+      list.shift[n] = candidates_.shift[k];
+      n += (h * (s[j] - s[i] + candidates_.shift[k])).squaredNorm() < reach * reach;
     }
+    list.i.resize(n);
+    list.j.resize(n);
+    list.shift.resize(n);
   }
   // Whether disc i is past the limit.
   struct Past {
