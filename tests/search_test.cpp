@@ -159,17 +159,28 @@ BOOST_AUTO_TEST_CASE(verlet_list_rebuilds_exactly_at_its_criterion) {
   BOOST_TEST(vl.needs_rebuild(s0, h, 0, 0));
 }
 
-BOOST_AUTO_TEST_CASE(verlet_list_follows_a_purely_affine_shear) {
-  // Discs too heavy to move: only the cell's deformation brings pairs together, which the
-  // stretch term of the rebuild rule must catch.
+namespace {
+// 400 discs too heavy to move in a cell sheared at `rate`: only the cell's deformation brings
+// pairs together.
+cell::Control shear_at(double rate) {
+  cell::Control shear;
+  shear.velocity_gradient(0, 1) = rate;
+  return shear;
+}
+auto affine_shear(double rate) {
   using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Controlled,
                          search::VerletList>;
   auto p = test::random_discs<false>(400, 0.1, 0.25, 8, 0.0, 1e12);
   const double side = test::side_for_void_ratio(p, 0.5);
-  cell::Control shear;
-  shear.velocity_gradient(0, 1) = 5.0;
-  Sim sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear),
-          search::VerletList(0.05), std::move(p), 1e-4);
+  return Sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear_at(rate)),
+             search::VerletList(0.05), std::move(p), 1e-4);
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(verlet_list_follows_a_purely_affine_shear) {
+  // Only the cell's deformation brings pairs together, which the stretch term of the rebuild
+  // rule must catch.
+  auto sim = affine_shear(5.0);
   int bad = 0;
   for (int n = 0; n < 2000; ++n) {
     sim.step();
@@ -311,21 +322,13 @@ BOOST_AUTO_TEST_CASE(the_inner_skin_follows_the_lists_lives) {
   // lists live in proportion to the inner skin over the shear rate: thinnest (skin / 32) at
   // first; at a fast rate, where they live a few steps, it doubles after each build up to the
   // whole skin; at a rate 10 times slower they live long, and it halves again.
-  using Sim = Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Controlled,
-                         search::VerletList>;
-  auto p = test::random_discs<false>(400, 0.1, 0.25, 8, 0.0, 1e12);
-  const double side = test::side_for_void_ratio(p, 0.5);
-  cell::Control shear;
-  shear.velocity_gradient(0, 1) = 5.0;
-  Sim sim(contact::LinearFrictionless{}, cell::Controlled(test::square(side), shear),
-          search::VerletList(0.05), std::move(p), 1e-4);
+  auto sim = affine_shear(5.0);
   BOOST_TEST(sim.search().inner_skin() == 0.05 / 32);
   sim.run(600);
   BOOST_TEST(sim.search().inner_skin() == 0.05);
   const std::size_t builds = sim.search().builds();
   BOOST_TEST(builds > 4u);
-  shear.velocity_gradient(0, 1) = 0.5;
-  sim.cell().set_control(shear);
+  sim.cell().set_control(shear_at(0.5));
   sim.run(4000);
   BOOST_TEST_MESSAGE("fast: " << builds
                               << " builds in 600 steps; slow: " << sim.search().builds() - builds
