@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <random>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -28,6 +29,7 @@ struct Options {
   int tile = 1;
   std::string law = "frictional", integrator = "velocity_verlet", search = "verlet", cell = "fixed";
   long steps = 2000;
+  long segments = 1;  // the timed steps as this many runs, each timed
   int threads = 1;
   long wavefront = -1;  // steps in flight (Simulation::set_wavefront; -1: automatic)
   double mu = 0.5, kappa = 1e4, zeta = 0.7, dt_factor = 0.02, skin = 0.05, inertial = 5e-4;
@@ -42,7 +44,7 @@ struct Options {
       "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
       "  [--cell fixed|shear] [--steps S] [--threads 1] [--wavefront auto|L] [--mu MU]\n"
       "  [--kappa K] [--zeta Z] [--dt-factor F] [--skin D] [--inner-skin D|auto]\n"
-      "  [--inertial-number I] [--dump FILE]\n"
+      "  [--inertial-number I] [--segments K] [--dump FILE]\n"
       "Runs S steps from the state (a gdem state or a LAMMPS data file; tiled K x K: N K^2\n"
       "discs, the same packing) and prints {particle_steps_per_second, steps, wall_seconds,\n"
       "contacts, peak_rss_mb, ...}. --dump FILE first writes, from a separate run, the forces\n"
@@ -54,7 +56,10 @@ struct Options {
       "auto, the default: the library's choice for N, Simulation::set_wavefront).\n"
       "--inner-skin: the skin of the list the Verlet list evaluates, filtered from its\n"
       "candidates within --skin (auto, the default: chosen from the lists' lives; equal to\n"
-      "--skin: one level, a plain Verlet list).\n",
+      "--skin: one level, a plain Verlet list). --segments K: the S steps as K runs of S/K,\n"
+      "each timed; adds the median and the 10th and 90th percentiles of their speeds, which\n"
+      "a few runs stalled by the machine (a virtual CPU taken away for milliseconds) do not\n"
+      "move as they move the whole run's.\n",
       why.c_str());
   std::exit(2);
 }
@@ -90,6 +95,8 @@ Options parse(int argc, char** argv) {
       o.cell = v;
     else if (a == "--steps")
       o.steps = long(num());
+    else if (a == "--segments")
+      o.segments = long(num());
     else if (a == "--threads")
       o.threads = int(num());
     else if (a == "--wavefront")
@@ -113,6 +120,8 @@ Options parse(int argc, char** argv) {
   }
   if (o.state.empty()) usage("--state is required");
   if (o.tile < 1 || o.steps < 1) usage("--tile and --steps must be positive");
+  if (o.segments < 1 || o.segments > o.steps || o.steps % o.segments != 0)
+    usage("--segments must divide --steps");
   if (o.threads < 1) usage("--threads must be at least 1");
   if (o.wavefront < -1) usage("--wavefront must be auto, 0 or more");
   if (o.law != "frictional" && o.law != "frictionless") usage("bad --law " + o.law);
@@ -225,9 +234,21 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
       return -1;
   };
   const long built = builds();
-  const auto t0 = std::chrono::steady_clock::now();
-  sim.run(std::size_t(o.steps));
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto clock = [] { return std::chrono::steady_clock::now(); };
+  const auto seconds = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+  const std::size_t per_segment = std::size_t(o.steps / o.segments);
+  std::vector<double> segment_speed;  // particle-steps per second of each segment
+  const auto t0 = clock();
+  for (long k = 0; k < o.segments; ++k) {
+    const auto s0 = clock();
+    sim.run(per_segment);
+    segment_speed.push_back(double(per_segment) * double(st.size()) / seconds(s0, clock()));
+  }
+  const double wall = seconds(t0, clock());
+  std::sort(segment_speed.begin(), segment_speed.end());
+  const auto percentile = [&](double q) {  // (the nearest rank)
+    return segment_speed[std::size_t(q * double(segment_speed.size() - 1) + 0.5)];
+  };
   const auto c = measure::coordination(sim);
   nlohmann::json inner = nullptr;  // (the Verlet list's: the skin of the list it evaluates)
   if constexpr (requires { sim.search().inner_skin(); }) inner = sim.search().inner_skin();
@@ -235,6 +256,9 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
           {"list_entries", sim.pairs().size()},
           {"inner_skin", inner},
           {"steps", o.steps},
+          {"segments", o.segments},
+          {"segment_particle_steps_per_second",
+           {{"median", percentile(0.5)}, {"p10", percentile(0.1)}, {"p90", percentile(0.9)}}},
           {"wall_seconds", wall},
           {"rebuilds", built < 0 ? nlohmann::json(nullptr) : nlohmann::json(builds() - built)},
           {"contacts", c.contacts},

@@ -33,7 +33,9 @@
    same alternating way: Gear 3, simple shear at constant sigma_n and I = 5e-4,
    frictionless, two threads, and gdem's Verlet list in one level (its inner skin equal to
    the skin, as LAMMPS's list; gdem's default evaluates a list filtered from the candidates
-   with a thinner skin, search::VerletList).
+   with a thinner skin, search::VerletList). Each ratio is given twice: of the whole runs,
+   and of their median segments of 20 steps (gdem-bench --segments), which stalls of the
+   machine lasting milliseconds do not move.
 """
 import argparse
 import json
@@ -286,19 +288,32 @@ def main():
     variants = {"base": [], "gear3": ["--integrator", "gear3"], "shear": ["--cell", "shear"],
                 "frictionless": ["--law", "frictionless"], "threads2": ["--threads", "2"],
                 "one_level_list": ["--inner-skin", repr(a.skin)]}
+    # Each run also timed in segments of 20 steps (gdem-bench --segments): the median
+    # segment's speed is what a run gives where the machine does not stall it (on this VM a
+    # virtual CPU is taken away for ~4 ms at times, which a team of two, waiting at every
+    # barrier for the slower thread, pays in full: docs/performance.md, Two threads).
+    segments = a.steps // 20 if a.steps % 20 == 0 else 1
     speeds = {v: [] for v in variants}
+    segment_speeds = {v: [] for v in variants}
     for _ in range(a.runs):
         for v, extra in variants.items():
-            args = common + ["--zeta", repr(a.zeta), "--steps", str(a.steps)] + extra  # later wins
+            args = common + ["--zeta", repr(a.zeta), "--steps", str(a.steps),
+                             "--segments", str(segments)] + extra  # later wins
             cpus = every_cpu if v == "threads2" else None  # (two threads: every CPU)
-            speeds[v].append(gdem_bench(fast, data, args, cpus)["particle_steps_per_second"])
+            out = gdem_bench(fast, data, args, cpus)
+            speeds[v].append(out["particle_steps_per_second"])
+            segment_speeds[v].append(out["segment_particle_steps_per_second"]["median"])
     report["within_gdem"] = speeds
+    report["within_gdem_median_segment"] = segment_speeds
     for v in variants:
         if v == "base":
             continue
         r = [x / y for x, y in zip(speeds[v], speeds["base"])]
+        q = [x / y for x, y in zip(segment_speeds[v], segment_speeds["base"])]
         print(f"within gdem: {v:12s} / frictional Verlet fixed cell: speed ratio"
-              f" {statistics.median(r):.3f} (median of {a.runs}; range {min(r):.3f}-{max(r):.3f})")
+              f" {statistics.median(r):.3f} (median of {a.runs}; range {min(r):.3f}-{max(r):.3f});"
+              f" of the median segments {statistics.median(q):.3f}"
+              f" ({min(q):.3f}-{max(q):.3f})")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(report, f, indent=1)

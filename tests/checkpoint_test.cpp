@@ -128,6 +128,38 @@ BOOST_AUTO_TEST_CASE(simulations_run_side_by_side_in_the_callers_threads_run_as_
   }
 }
 
+BOOST_AUTO_TEST_CASE(the_team_barrier_holds_every_thread_until_all_have_written) {
+  // parallel::Barrier, the team's barrier in a step: in each round every thread writes its
+  // slot (a plain store), crosses, reads every slot, and crosses again before the next write.
+  // A thread let through early, or a store not yet seen after the crossing, reads a slot
+  // still holding the round before. Teams of 2 and 3 threads (3: more than this machine's
+  // CPUs, so waiting threads must give theirs up).
+#ifdef _OPENMP
+  for (const int team : {2, 3}) {
+    parallel::Barrier barrier;
+    constexpr int rounds = 3000, stride = 16;  // (a slot per cache line)
+    std::vector<int> slot(std::size_t(team * stride), -1);
+    int stale = 0, met = 0;
+    GDEM_PRAGMA(omp parallel num_threads(team) reduction(+ : stale, met)) {
+      const auto t = std::size_t(parallel::team_rank());
+      met = parallel::team_size();
+      for (int r = 0; r < rounds; ++r) {
+        slot[t * stride] = r;
+        barrier.wait();
+        for (int u = 0; u < team; ++u) stale += slot[std::size_t(u * stride)] != r;
+        barrier.wait();
+      }
+    }
+    BOOST_TEST(met == team * team);  // (every thread saw a team of `team`)
+    BOOST_TEST(stale == 0);
+  }
+  parallel::Barrier alone;
+  alone.wait();  // (outside a team: at once)
+#else
+  BOOST_TEST_MESSAGE("built without OpenMP: no teams");
+#endif
+}
+
 BOOST_AUTO_TEST_CASE(threaded_runs_are_the_one_thread_run_bit_for_bit) {
   // Threads (OpenMP builds): any thread count gives the one-thread trajectory, bit for bit,
   // whatever the timing. Each disc's force is gathered from its list entries in list order,

@@ -489,7 +489,7 @@ class Simulation {
       }
       contacts(block_start(t, team), block_start(t + 1, team), dt_, cell_.h(),
                cell_.velocity_gradient(), true, sums_[t]);
-      GDEM_PRAGMA(omp barrier)
+      team_barrier_.wait();
       if (coincident_in_team(team)) break;  // (thrown by run)
       // (the gather's pointers taken after this step's rebuild, if there was one)
       Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather());
@@ -712,7 +712,7 @@ class Simulation {
     if (t == 0) team_ = nt;
     pack_records();  // shared out, with a barrier: every thread then reads all records
     contacts(block_start(t, nt), block_start(t + 1, nt), step, h, l, advance, sums_[t]);
-    GDEM_PRAGMA(omp barrier)
+    team_barrier_.wait();
     const ForceGather gather = force_gather();
     GDEM_FOR_EACH_DISC
     for (std::size_t i = 0; i < p_.size(); ++i) gather(i);
@@ -1361,6 +1361,7 @@ class Simulation {
   std::vector<double> pair_mass_, pair_sqrt_mass_;  ///< m_ij and sqrt(m_ij) per list entry
   int threads_ = 1;
   std::vector<ContactSums> sums_ = std::vector<ContactSums>(1);  ///< per thread of the team
+  parallel::Barrier team_barrier_;  ///< the end of a team's contacts (parallel::Barrier)
   // One level of a round: its kernel run, and how far it has predicted, evaluated (whole
   // chunks) and corrected.
   struct Wave {

@@ -3,6 +3,9 @@
 // OpenMP the pragmas vanish and a team is the calling thread alone.
 #pragma once
 
+#include <atomic>
+#include <thread>
+
 #ifdef _OPENMP
 #include <omp.h>
 #define GDEM_PRAGMA(x) _Pragma(#x)
@@ -46,5 +49,50 @@ inline bool in_parallel() {
   return false;
 }
 #endif
+
+/// A barrier for the team of the enclosing parallel region: every thread of the team calls
+/// wait(), as with `omp barrier`, and it orders memory as `omp barrier` does (what a thread
+/// wrote before its wait() is seen by every thread after theirs). Arriving threads count on
+/// one cache line and the last one moves a generation on another; the others spin on it for
+/// about 1024 `pause`s (some 25 us), then sleep until the last one wakes them (a team larger
+/// than the free CPUs, a CPU taken away by the machine). On the project's VM (2 vCPUs) a
+/// crossing of two threads costs 0.45 us against 1.6 us for libgomp's `omp barrier`, with
+/// either wait policy; a step of the A-0 packing (5041 discs) on two threads, about 45 us,
+/// has two (the Verlet list's rebuild test and the end of the contacts): docs/performance.md,
+/// Two threads. Outside a team, or in a team of one, wait() returns at once. A copy is a new
+/// barrier (a crossing's state is not copied).
+class Barrier {
+ public:
+  Barrier() = default;
+  Barrier(const Barrier&) noexcept {}
+  Barrier& operator=(const Barrier&) noexcept { return *this; }
+
+  void wait() {
+    const auto team = unsigned(team_size());
+    if (team <= 1) return;
+    // (the generation cannot move on before this thread arrives)
+    const unsigned generation = generation_.load(std::memory_order_acquire);
+    if (arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == team) {
+      arrived_.store(0, std::memory_order_relaxed);  // (before the release below)
+      generation_.store(generation + 1, std::memory_order_release);
+      generation_.notify_all();
+      return;
+    }
+    for (unsigned spins = 0; generation_.load(std::memory_order_acquire) == generation; ++spins) {
+      if (spins < spin_limit) {
+#if defined(__x86_64__) || defined(__i386__)
+        __builtin_ia32_pause();
+#endif
+      } else {
+        generation_.wait(generation, std::memory_order_acquire);  // (sleeps until notified)
+      }
+    }
+  }
+
+ private:
+  static constexpr unsigned spin_limit = 1024;
+  alignas(64) std::atomic<unsigned> arrived_{0};
+  alignas(64) std::atomic<unsigned> generation_{0};  // (a line of its own: read by the spinners)
+};
 
 }  // namespace gdem::parallel

@@ -116,7 +116,7 @@ class VerletList {
       Slot& mine = slots_[std::size_t(parallel::team_rank())];
       const unsigned half = mine.calls++ & 1u;  // (every thread of a team makes the same calls)
       mine.past[half] = count;
-      GDEM_PRAGMA(omp barrier)
+      barrier_.wait();
       count = 0;
       for (std::size_t u = 0; u < team; ++u) count += slots_[u].past[half];
     } else {
@@ -271,7 +271,8 @@ class VerletList {
     unsigned past[2] = {0, 0};
     unsigned calls = 0;
   };
-  mutable std::vector<Slot> slots_;  ///< one per thread of a team
+  mutable std::vector<Slot> slots_;    ///< one per thread of a team
+  mutable parallel::Barrier barrier_;  ///< the team's, for the counts in the slots
 };
 
 static_assert(NeighbourSearch<VerletList>, "search::VerletList must satisfy gdem::NeighbourSearch");
