@@ -4,7 +4,6 @@
 #pragma once
 
 #include <atomic>
-#include <thread>
 
 #ifdef _OPENMP
 #include <omp.h>
