@@ -269,6 +269,8 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
           {"search", o.search},
           {"cell", o.cell},
           {"threads", o.threads},
+          {"disc_shares", sim.disc_split().shares()},
+          {"entry_shares", sim.entry_split().shares()},
           {"wavefront", o.threads > 1 ? 1 : sim.wave_levels()},
           {"order", o.order},
           {"dt", dt}};

@@ -5,6 +5,7 @@
 #define BOOST_TEST_MODULE checkpoint
 #include <boost/test/unit_test.hpp>
 
+#include <cstdint>
 #include <vector>
 
 #include "gdem/catalogue.hpp"
@@ -155,9 +156,58 @@ BOOST_AUTO_TEST_CASE(the_team_barrier_holds_every_thread_until_all_have_written)
   }
   parallel::Barrier alone;
   alone.wait();  // (outside a team: at once)
+  // The completion step runs once per crossing, on the last thread in, before any leaves.
+  for (const int team : {2, 3}) {
+    parallel::Barrier barrier;
+    constexpr int rounds = 1000;
+    int completions = 0, behind = 0;
+    GDEM_PRAGMA(omp parallel num_threads(team) reduction(+ : behind)) {
+      for (int r = 0; r < rounds; ++r) {
+        barrier.wait([&] { ++completions; });
+        behind += completions != r + 1;  // (read after the crossing, before the next one)
+        barrier.wait();
+      }
+    }
+    BOOST_TEST(completions == rounds);
+    BOOST_TEST(behind == 0);
+  }
 #else
   BOOST_TEST_MESSAGE("built without OpenMP: no teams");
 #endif
+}
+
+BOOST_AUTO_TEST_CASE(a_team_split_follows_the_threads_speeds_and_ignores_stalls) {
+  // parallel::Balance on made-up times: thread 1 takes twice thread 0's time per share
+  // (a CPU at half speed). Balanced shares are 2/3 and 1/3, reached within the moves' limit
+  // (0.02 per window of 32 steps); a stall of one step in a window (1000 times the step) does
+  // not move them.
+  parallel::Balance split;
+  split.reset(2);
+  const auto window = [&](double slow, std::uint64_t stall) {
+    for (std::size_t k = 0; k < parallel::Balance::window; ++k) {
+      const auto& x = split.shares();
+      split.note(0, std::uint64_t(1e6 * x[0]));
+      split.note(1, std::uint64_t(1e6 * slow * x[1]) * (k == 7 ? stall : 1));
+    }
+    split.update();
+  };
+  for (int w = 0; w < 30; ++w) window(2.0, 1);
+  BOOST_TEST(split.shares()[0] == 2.0 / 3.0, boost::test_tools::tolerance(0.01));
+  BOOST_TEST(split.shares()[0] + split.shares()[1] == 1.0, boost::test_tools::tolerance(1e-12));
+  const double settled = split.shares()[0];
+  window(2.0, 1000);
+  BOOST_TEST(split.shares()[0] == settled, boost::test_tools::tolerance(0.005));
+  // The blocks: aligned starts, in order, covering [0, n); an equal split for another team.
+  const std::size_t n = 5041;
+  BOOST_TEST(split.start(0, 2, n, 8) == 0u);
+  BOOST_TEST(split.start(1, 2, n, 8) % 8 == 0u);
+  BOOST_TEST(double(split.start(1, 2, n, 8)) == settled * n, boost::test_tools::tolerance(0.01));
+  BOOST_TEST(split.start(2, 2, n, 8) == n);
+  BOOST_TEST(split.start(1, 3, n, 8) == n / 3 / 8 * 8);
+  // Fixed shares stay.
+  split.set_shares({3.0, 1.0}, false);
+  window(5.0, 1);
+  BOOST_TEST(split.shares()[0] == 0.75);
 }
 
 BOOST_AUTO_TEST_CASE(threaded_runs_are_the_one_thread_run_bit_for_bit) {
@@ -190,6 +240,16 @@ BOOST_AUTO_TEST_CASE(threaded_runs_are_the_one_thread_run_bit_for_bit) {
     require_identical(a, c);
     require_identical(a, serial);
   }
+  // Any split of the discs and of the list gives the same trajectory: fixed uneven shares.
+  auto d = sheared_sample<Step>(800);
+  d.set_threads(2);
+  d.disc_split().set_shares({0.8, 0.2}, false);
+  d.entry_split().set_shares({0.3, 0.7}, false);
+  d.run(1000);
+  auto e = sheared_sample<Step>(800);
+  e.run(1000);
+  require_identical(d, e);
+  BOOST_TEST(d.disc_split().shares()[0] == 0.8);
   BOOST_TEST(a.pairs().size() > 3u * 3u * 128u);  // at least 3 chunks per thread of 3
   BOOST_TEST(a.cell().accumulated_strain()(0, 1) > 0.0);
 #else

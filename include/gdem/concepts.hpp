@@ -101,18 +101,18 @@ concept VectorisedLaw =
 /// |                                  | p.f (and torques): calls f(i) before it reads disc  |
 /// |                                  | i's force or torque                                 |
 ///
-/// r is a DiscRange, all discs by default. Each disc's update reads and writes only that disc:
-/// one thread running steps as waves (Simulation::set_wavefront) predicts and corrects the
-/// discs block by block, several steps in flight at once, so a pass over r must touch nothing
-/// of the discs outside it.
+/// r is a DiscRange, all discs by default. Each disc's update reads and writes only that disc,
+/// and a pass over r touches nothing of the discs outside it: one thread running steps as
+/// waves (Simulation::set_wavefront) predicts and corrects the discs block by block, several
+/// steps in flight at once, and in a team of threads (Simulation::set_threads) each thread
+/// passes over its own block.
 ///
 /// The hooks f (default `NoDiscHook`) let the driver fuse its own per-disc work into the
 /// stepper's passes (packing the kernel's records after predict, gathering each disc's contact
 /// forces in correct): one pass over the discs instead of two. (A stepper may call them in a
-/// pass of their own where its loops vectorise without them: Gear3 does, measured faster.) In
-/// a team of threads (Simulation::set_threads) the passes are `GDEM_FOR_EACH_DISC_NOWAIT` loops
-/// that touch only disc i's entries in iteration i, and they end without a barrier: the driver
-/// places the barriers where it reads other discs. Rotations are integrated only when `p` is
+/// pass of their own where its loops vectorise without them: Gear3 does, measured faster.) The
+/// passes are plain loops over r, with no barrier: the driver places the barriers where it
+/// reads other discs. Rotations are integrated only when `p` is
 /// `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
 /// started with the jerk (Gear); `S::increments_are_dt_velocity` true where the step's
 /// displacement and rotation are exactly dr = dt v and dtheta = dt w of the velocities predict
@@ -186,7 +186,9 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
 /// driver's own barrier, then the rebuild). Optional: `s.needs_rebuild(pos, h, begin, end)`,
 /// the same test for discs [begin, end) alone (true for every block where the whole test
 /// would be true for the list or the cell as a whole), which lets one thread run steps as
-/// waves (Simulation::set_wavefront). Optional: `s.note_step(step)`, told the driver's step
+/// waves (Simulation::set_wavefront); in a team the driver then calls it instead, each thread
+/// with the block of discs it has just moved, and every thread must get the answer for the
+/// whole. Optional: `s.note_step(step)`, told the driver's step
 /// count before each build (VerletList chooses its inner skin from the lists' lives).
 template <class S>
 concept NeighbourSearch = requires(S& s, const S& cs, const std::vector<Vec2>& pos,

@@ -32,6 +32,13 @@ namespace detail {
 struct NoStorage {};
 }  // namespace detail
 
+/// Whether a search tests a block of discs for a rebuild (`needs_rebuild(s, h, begin, end)`,
+/// gdem::NeighbourSearch): the Verlet list.
+template <class Search>
+concept tests_blocks = requires(const Search& q, const std::vector<Vec2>& s, const Mat2& h) {
+  { q.needs_rebuild(s, h, std::size_t{}, std::size_t{}) } -> std::convertible_to<bool>;
+};
+
 /// The driver: owns the particle state, the pair list with its per-contact history and the
 /// loops; the policies only compute.
 ///
@@ -68,10 +75,7 @@ class Simulation {
   using HistoryStore = std::conditional_t<stores_history, std::vector<History>, detail::NoStorage>;
   /// Whether one thread can run steps as waves (set_wavefront): a cell without dynamics and a
   /// search that tests a block of discs for a rebuild (the Verlet list).
-  static constexpr bool wavefronts =
-      !Cell::deforming && requires(const Search& q, const std::vector<Vec2>& s, const Mat2& h) {
-    { q.needs_rebuild(s, h, std::size_t{}, std::size_t{}) } -> std::convertible_to<bool>;
-  };
+  static constexpr bool wavefronts = !Cell::deforming && tests_blocks<Search>;
 
   Simulation(Law law, Cell cell, Search search, ParticleState particles, double dt)
       : law_(std::move(law)),
@@ -253,12 +257,14 @@ class Simulation {
   }
   double time() const { return time_; }
 
-  /// Threads per step (OpenMP builds, `-fopenmp`; 1 otherwise): the steppers' per-disc loops,
-  /// the rebuild test and the contact loop split in fixed blocks (steps_in_team). The trajectory
-  /// never depends on timing: each thread evaluates a fixed block of the pair list, each disc's
-  /// force is gathered from its entries in list order (the same for any team size) and the
-  /// virial is the sum, in list order, of fixed chunks' sums: the trajectory, the cell's too,
-  /// is the same for any thread count, bit for bit. Put the discs in spatial order
+  /// Threads per step (OpenMP builds, `-fopenmp`; 1 otherwise): each thread moves its own
+  /// block of the discs and evaluates its own block of the pair list (steps_in_team). The
+  /// blocks are sized by the threads' measured speeds (disc_split, entry_split), so a thread
+  /// on a slower or busier CPU gets less. The trajectory never depends on timing: every
+  /// disc's update reads and writes only that disc, each disc's force is gathered from its
+  /// entries in list order, every entry is evaluated in the same lane group, and the virial is
+  /// the sum, in list order, of fixed chunks' sums: the trajectory, the cell's too, is the same
+  /// for any thread count and any split, bit for bit. Put the discs in spatial order
   /// (protocol::spatial_order) first: a team shares only the discs at the edges of its blocks
   /// then.
   void set_threads(int n) {
@@ -268,6 +274,13 @@ class Simulation {
     threads_ = n;
   }
   int threads() const { return threads_; }
+  /// A team's split of the discs and of the pair list among its threads, as shares (for a
+  /// team of threads() threads; parallel::Balance). They follow the threads' speeds unless
+  /// fixed (`set_shares(..., false)`, shares of a team of threads() threads).
+  parallel::Balance& disc_split() { return disc_split_; }
+  const parallel::Balance& disc_split() const { return disc_split_; }
+  parallel::Balance& entry_split() { return entry_split_; }
+  const parallel::Balance& entry_split() const { return entry_split_; }
 
   /// Steps in flight at once on one thread: rounds of `levels` steps, each sweeping the
   /// discs block by block a little behind the step before, so that a large sample is read
@@ -462,8 +475,24 @@ class Simulation {
     if (t == 0) team_ = team;
     if constexpr (wavefronts)
       if (waves && team == 1 && wave_levels() > 1) return steps_in_waves(n, error);
+    // Each thread's blocks of discs and of entries (Balance): the discs' from one step's
+    // correct to the next one's rebuild test, the entries' for one step's contacts. Both
+    // splits move only while the team is at the contacts' barrier (`update` by its last
+    // thread), after every thread has left its blocks of the step before.
+    const auto mine = [&] {
+      const std::size_t n = p_.size();
+      return DiscRange{disc_split_.start(t, team, n, disc_align),
+                       disc_split_.start(t + 1, team, n, disc_align)};
+    };
+    DiscRange discs = mine();
+    const auto team_clock = [team] { return team > 1 ? parallel::ticks() : 0; };  // (a team's only)
+    std::uint64_t busy = 0;  // (this thread's ticks in its discs' passes since the contacts)
     for (std::size_t k = 0; k < n; ++k) {
-      Step::predict(p_, step_data_, dt_, cell_.h_inv(), record_pack());
+      std::uint64_t t0 = team_clock();
+      Step::predict(p_, step_data_, dt_, cell_.h_inv(), record_pack(), discs);
+      busy += team_clock() - t0;
+      disc_split_.note(t, busy);
+      busy = 0;
       if constexpr (Cell::deforming) {
         GDEM_PRAGMA(omp barrier)
         GDEM_PRAGMA(omp single)
@@ -477,8 +506,8 @@ class Simulation {
         }
         if (error) break;
       }
-      if (search_.needs_rebuild(p_.s, cell_.h())) {  // the same answer on every thread
-        GDEM_PRAGMA(omp barrier)                     // (the test need not have waited)
+      if (needs_rebuild_in_team(discs)) {  // the same answer on every thread
+        GDEM_PRAGMA(omp barrier)           // (the test need not have waited)
         GDEM_PRAGMA(omp single)
         try {
           rebuild_neighbours();
@@ -487,12 +516,22 @@ class Simulation {
         }
         if (error) break;
       }
-      contacts(block_start(t, team), block_start(t + 1, team), dt_, cell_.h(),
+      t0 = team_clock();
+      const std::size_t m = pairs_.size();
+      contacts(entry_split_.start(t, team, m, virial_chunk),
+               entry_split_.start(t + 1, team, m, virial_chunk), dt_, cell_.h(),
                cell_.velocity_gradient(), true, sums_[t]);
-      team_barrier_.wait();
+      entry_split_.note(t, team_clock() - t0);
+      team_barrier_.wait([this] {
+        disc_split_.update();
+        entry_split_.update();
+      });
       if (coincident_in_team(team)) break;  // (thrown by run)
+      discs = mine();
       // (the gather's pointers taken after this step's rebuild, if there was one)
-      Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather());
+      t0 = team_clock();
+      Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather(), discs);
+      busy = team_clock() - t0;
       if constexpr (Cell::deforming) {
         GDEM_PRAGMA(omp barrier)
         GDEM_PRAGMA(omp single)
@@ -515,6 +554,17 @@ class Simulation {
         }
       }
     }
+  }
+  // Discs per thread's block are multiples of this (no cache line of the discs' arrays, nor
+  // of their records, is written by two threads).
+  static constexpr std::size_t disc_align = 8;
+  // The rebuild test of a team's step, each thread's own discs where the search tests blocks
+  // (they are the discs it has just moved), every disc otherwise.
+  bool needs_rebuild_in_team(DiscRange discs) const {
+    if constexpr (tests_blocks<Search>)
+      return search_.needs_rebuild(p_.s, cell_.h(), discs.begin, discs.end_of(p_.size()));
+    else
+      return search_.needs_rebuild(p_.s, cell_.h());
   }
 
   // n steps of one thread in a fixed cell as waves (set_wavefront): rounds of `levels` steps
@@ -643,6 +693,10 @@ class Simulation {
   // kernel call resets its own.
   void prepare_team() {
     if (sums_.size() < std::size_t(threads_)) sums_.resize(std::size_t(threads_));
+    if (disc_split_.team() != std::size_t(threads_)) {
+      disc_split_.reset(std::size_t(threads_));
+      entry_split_.reset(std::size_t(threads_));
+    }
     if constexpr (requires { search_.prepare_team(threads_); }) search_.prepare_team(threads_);
   }
   // What is derived from the pair list (built with the list; after a checkpoint is loaded,
@@ -687,31 +741,29 @@ class Simulation {
     return unit(sh.x()) && unit(sh.y());
   }
 
-  // The u-th of nt blocks of the pair list. Blocks start at chunk boundaries (multiples of the
-  // lane count): every entry is then evaluated in the same lane group, or the same scalar
-  // tail, as by one thread (with AVX-512 a lane's 1/sqrt is not the scalar one), and every
-  // chunk's virial is summed whole by one thread.
-  std::size_t block_start(std::size_t u, std::size_t nt) const {
-    return u == nt ? pairs_.size() : pairs_.size() * u / nt / virial_chunk * virial_chunk;
-  }
   // Entries per chunk of the pair list whose virial is summed on its own (a few groups of
-  // lanes: the team's blocks are whole chunks, so a chunk is also the finest balance).
+  // lanes). A team's blocks of the list (entry_split_) are whole chunks: every entry is then
+  // evaluated in the same lane group, or the same scalar tail, as by one thread (with
+  // AVX-512 a lane's 1/sqrt is not the scalar one), and every chunk's virial is summed whole
+  // by one thread. A chunk is also the finest balance.
   static constexpr std::size_t virial_chunk = 128;
   static_assert(virial_chunk % simd::width == 0);
 
   // A force evaluation by every thread of a team (or by the one thread alone). Thread t
-  // evaluates the t-th block of the pair list, storing each pair's force (and tangential
-  // force) with its entry and summing the virial; after a barrier each thread gathers, for
-  // its own static block of discs, the forces of the entries that name the disc (as i, then
-  // as j, in list order). The discs' forces are thus the same sums in the same order for any
-  // thread count, and no thread writes what another reads in the same phase (no per-thread
-  // force buffers to clear and add: with the discs in spatial order, a thread's pairs and
-  // discs stay in its own cache).
+  // evaluates its block of the pair list (entry_split_), storing each pair's force (and
+  // tangential force) with its entry and summing the virial; after a barrier each thread
+  // gathers, for its own static block of discs, the forces of the entries that name the disc
+  // (as i, then as j, in list order). The discs' forces are thus the same sums in the same
+  // order for any thread count and any split, and no thread writes what another reads in the
+  // same phase (no per-thread force buffers to clear and add: with the discs in spatial
+  // order, a thread's pairs and discs stay in its own cache).
   void forces_in_team(double step, const Mat2& h, const Mat2& l, bool advance) {
     const auto nt = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
     if (t == 0) team_ = nt;
     pack_records();  // shared out, with a barrier: every thread then reads all records
-    contacts(block_start(t, nt), block_start(t + 1, nt), step, h, l, advance, sums_[t]);
+    const std::size_t m = pairs_.size();
+    contacts(entry_split_.start(t, nt, m, virial_chunk),
+             entry_split_.start(t + 1, nt, m, virial_chunk), step, h, l, advance, sums_[t]);
     team_barrier_.wait();
     const ForceGather gather = force_gather();
     GDEM_FOR_EACH_DISC
@@ -1362,6 +1414,7 @@ class Simulation {
   int threads_ = 1;
   std::vector<ContactSums> sums_ = std::vector<ContactSums>(1);  ///< per thread of the team
   parallel::Barrier team_barrier_;  ///< the end of a team's contacts (parallel::Barrier)
+  parallel::Balance disc_split_, entry_split_;  ///< a team's blocks (steps_in_team)
   // One level of a round: its kernel run, and how far it has predicted, evaluated (whole
   // chunks) and corrected.
   struct Wave {

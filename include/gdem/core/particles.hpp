@@ -5,7 +5,6 @@
 #include <stdexcept>
 #include <vector>
 
-#include "gdem/core/parallel.hpp"
 #include "gdem/core/types.hpp"
 
 namespace gdem {
@@ -125,7 +124,6 @@ void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After
   const Mat2 m = h_inv * dt;
   const DiscArrays<R> d(p);
   const std::size_t first = r.begin, end = r.end_of(d.n);
-  GDEM_FOR_EACH_DISC_NOWAIT
   for (std::size_t i = first; i < end; ++i) {
     const Vec2 v = d.v[i] + (tau * d.inv_mass[i]) * d.f[i];
     d.v[i] = v;
@@ -146,7 +144,6 @@ template <bool R, class Before = NoDiscHook>
 void kick(Particles<R>& p, double tau, Before&& before = {}, DiscRange r = {}) {
   const DiscArrays<R> d(p);
   const std::size_t first = r.begin, end = r.end_of(d.n);
-  GDEM_FOR_EACH_DISC_NOWAIT
   for (std::size_t i = first; i < end; ++i) {
     before(i);
     d.v[i] += (tau * d.inv_mass[i]) * d.f[i];

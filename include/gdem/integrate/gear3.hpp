@@ -6,7 +6,6 @@
 #include <vector>
 
 #include "gdem/concepts.hpp"
-#include "gdem/core/parallel.hpp"
 #include "gdem/core/particles.hpp"
 #include "gdem/integrate/stability.hpp"
 
@@ -107,7 +106,6 @@ struct Gear3 {
     [[maybe_unused]] Vec2* increment = nullptr;  // (rotating scenes: the kernel's dr)
     if constexpr (R) increment = d.angular.dr.data();
     const std::size_t first = r.begin, n = r.end_of(q.n);
-    GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = first; i < n; ++i) {
       const Vec2 dr = dt * v[i] + h2 * a[i] + h3 * b[i];
       s[i] += h_inv * dr;
@@ -122,8 +120,6 @@ struct Gear3 {
       double* const alpha = d.angular.alpha.data();
       const double* const beta = d.angular.beta.data();
       double* const dtheta = d.angular.dtheta.data();
-      // (the same static blocks: disc i's linear part above was this thread's)
-      GDEM_FOR_EACH_DISC_NOWAIT
       for (std::size_t i = first; i < n; ++i) {
         // The rotation over the step, from the same Taylor series as the displacement.
         dtheta[i] = dt * an.omega[i] + h2 * alpha[i] + h3 * beta[i];
@@ -132,7 +128,6 @@ struct Gear3 {
       }
       // the hook in a pass of its own, as in correct: the loops above then vectorise (fused
       // into the angular loop it cost ~2-4 % of a Gear step, same-run A/B, native build)
-      GDEM_FOR_EACH_DISC_NOWAIT
       for (std::size_t i = first; i < n; ++i) after(i);
     }
   }
@@ -148,7 +143,6 @@ struct Gear3 {
     // step (same-run A/B, native build)
     const DiscArrays<R> q(p);  // (the pointers taken once)
     const std::size_t first = r.begin, n = r.end_of(q.n);
-    GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = first; i < n; ++i) before(i);
     Vec2* const s = q.s;
     Vec2* const v = q.v;
@@ -156,7 +150,6 @@ struct Gear3 {
     const double* const inv_mass = q.inv_mass;
     Vec2* const a = d.a.data();
     Vec2* const b = d.b.data();
-    GDEM_FOR_EACH_DISC_NOWAIT
     for (std::size_t i = first; i < n; ++i) {
       const Vec2 da = inv_mass[i] * f[i] - a[i];
       s[i] += mr * da;
@@ -168,7 +161,6 @@ struct Gear3 {
       const auto& an = q.angular;
       double* const alpha = d.angular.alpha.data();
       double* const beta = d.angular.beta.data();
-      GDEM_FOR_EACH_DISC_NOWAIT
       for (std::size_t i = first; i < n; ++i) {
         const double da = an.inv_inertia[i] * an.torque[i] - alpha[i];
         an.omega[i] += kv * da;

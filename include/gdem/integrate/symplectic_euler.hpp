@@ -4,7 +4,6 @@
 #include <cstddef>
 
 #include "gdem/concepts.hpp"
-#include "gdem/core/parallel.hpp"
 #include "gdem/core/particles.hpp"
 #include "gdem/integrate/stability.hpp"
 

@@ -97,48 +97,37 @@ class VerletList {
     if (slots_.size() != std::size_t(threads)) slots_.assign(std::size_t(threads), Slot{});
   }
 
-  /// In a team prepared for (prepare_team) every thread calls this: the displacement check
-  /// is shared out in static blocks, each thread's count of discs past the limit goes to its
-  /// slot, and after a barrier every thread adds the same counts (the one barrier of the
-  /// call: each thread's slot has two halves, used by alternate calls, so a call never
-  /// overwrites what a slower thread still reads from the call before). Outside a team it
-  /// runs whole.
+  /// Whether the list may miss a contact: the list's validity, the cell's stretch and every
+  /// disc's displacement since the build. In a team every thread calls it, and each checks
+  /// every disc once all have moved theirs (a barrier first).
   bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h) const {
-    const double limit2 = limit_squared(s.size(), h);
-    if (limit2 < 0.0) return true;  // (the same answer on every thread: no barrier)
-    const Past past(s, s_build_, h, limit2);
-    unsigned count = 0;
-    const std::size_t n = s.size();
-    const auto team = std::size_t(parallel::team_size());
-    if (team > 1 && slots_.size() >= team) {
-      GDEM_FOR_EACH_DISC_NOWAIT
-      for (std::size_t i = 0; i < n; ++i) count += past(i);
-      Slot& mine = slots_[std::size_t(parallel::team_rank())];
-      const unsigned half = mine.calls++ & 1u;  // (every thread of a team makes the same calls)
-      mine.past[half] = count;
-      barrier_.wait();
-      count = 0;
-      for (std::size_t u = 0; u < team; ++u) count += slots_[u].past[half];
-    } else {
-      // (a team not prepared for: each thread checks every disc, once all have moved them)
-      if (team > 1) {
-        GDEM_PRAGMA(omp barrier)
-      }
-      for (std::size_t i = 0; i < n; ++i) count += past(i);
+    if (parallel::team_size() > 1) {
+      GDEM_PRAGMA(omp barrier)
     }
-    return count > 0;
+    return past_limit(s, h, 0, s.size()) > 0;
   }
 
-  /// The same test for discs [begin, end) alone (the list's validity and the cell's stretch
-  /// for the whole): what one thread running steps as waves asks of each block it has moved
-  /// (Simulation::set_wavefront). Any block saying yes means needs_rebuild would.
+  /// The same test with the displacements of discs [begin, end) alone (the list's validity
+  /// and the cell's stretch for the whole): any block saying yes means needs_rebuild would.
+  /// What one thread running steps as waves asks of each block it has moved
+  /// (Simulation::set_wavefront). In a team prepared for (prepare_team) every thread calls it
+  /// with its own block, the blocks covering the discs, without waiting for the others to have
+  /// moved theirs: each thread's count of discs past the limit goes to its slot, and after a
+  /// barrier every thread adds the same counts, the answer for the whole (the one barrier of
+  /// the call: each thread's slot has two halves, used by alternate calls, so a call never
+  /// overwrites what a slower thread still reads from the call before).
   bool needs_rebuild(const std::vector<Vec2>& s, const Mat2& h, std::size_t begin,
                      std::size_t end) const {
-    const double limit2 = limit_squared(s.size(), h);
-    if (limit2 < 0.0) return true;
-    const Past past(s, s_build_, h, limit2);
+    const auto team = std::size_t(parallel::team_size());
+    if (team <= 1) return past_limit(s, h, begin, end) > 0;
+    if (slots_.size() < team) return needs_rebuild(s, h);  // (a team not prepared for)
+    if (limit_squared(s.size(), h) < 0.0) return true;     // (the same on every thread: no barrier)
+    Slot& mine = slots_[std::size_t(parallel::team_rank())];
+    const unsigned half = mine.calls++ & 1u;  // (every thread of a team makes the same calls)
+    mine.past[half] = past_limit(s, h, begin, end);
+    barrier_.wait();
     unsigned count = 0;
-    for (std::size_t i = begin; i < end; ++i) count += past(i);
+    for (std::size_t u = 0; u < team; ++u) count += slots_[u].past[half];
     return count > 0;
   }
 
@@ -183,6 +172,16 @@ class VerletList {
     const double stretch = (h * h_build_inv_ - Mat2::Identity()).norm();
     const double margin = inner_ - stretch * (2.0 * r_max_ + inner_);
     return margin <= 0.0 ? -1.0 : 0.25 * margin * margin;
+  }
+  // The discs of [begin, end) past the criterion (1 whatever the discs where there is none).
+  unsigned past_limit(const std::vector<Vec2>& s, const Mat2& h, std::size_t begin,
+                      std::size_t end) const {
+    const double limit2 = limit_squared(s.size(), h);
+    if (limit2 < 0.0) return 1;
+    const Past past(s, s_build_, h, limit2);
+    unsigned count = 0;
+    for (std::size_t i = begin; i < end; ++i) count += past(i);
+    return count;
   }
   // Whether the candidates still hold every pair within R_i + R_j + inner_ (the criterion
   // above); if so, their references and shifts are moved to the discs as the driver wrapped
