@@ -132,6 +132,7 @@ class Balance {
   void reset(std::size_t team) {
     shares_.assign(team, 1.0 / double(team));
     slots_.assign(team, Slot{});
+    adapt_ = true;
   }
   std::size_t team() const { return shares_.size(); }
   const std::vector<double>& shares() const { return shares_; }
