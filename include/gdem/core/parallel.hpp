@@ -132,6 +132,7 @@ class Balance {
   void reset(std::size_t team) {
     shares_.assign(team, 1.0 / double(team));
     slots_.assign(team, Slot{});
+    speed_.assign(team, 0.0);
     adapt_ = true;
   }
   std::size_t team() const { return shares_.size(); }
@@ -143,6 +144,7 @@ class Balance {
     for (double& x : shares) x /= sum;
     shares_ = std::move(shares);
     slots_.assign(shares_.size(), Slot{});
+    speed_.assign(shares_.size(), 0.0);
     adapt_ = adapt;
   }
 
@@ -172,7 +174,7 @@ class Balance {
     if (!adapt_ || team < 2) return;
     for (const Slot& s : slots_)
       if (s.count < window) return;
-    std::vector<double> speed(team);  // (shares per tick)
+    std::vector<double>& speed = speed_;  // (shares per tick; sized with the shares)
     double total = 0.0;
     for (std::size_t u = 0; u < team; ++u) {
       std::array<std::uint64_t, window> t = slots_[u].times;
@@ -197,6 +199,7 @@ class Balance {
   };
   std::vector<double> shares_ = std::vector<double>(1, 1.0);
   std::vector<Slot> slots_ = std::vector<Slot>(1);
+  std::vector<double> speed_ = std::vector<double>(1);  ///< update's work space (no allocation)
   bool adapt_ = true;
 };
 
