@@ -324,3 +324,85 @@ BOOST_AUTO_TEST_CASE(waves_need_a_fixed_cell_and_a_block_rebuild_test) {
   BOOST_TEST((Simulation<contact::LinearFrictional, integrate::VelocityVerlet, cell::Fixed,
                          search::VerletList>::wavefronts));
 }
+
+namespace {
+
+// n discs of made-up state, every field different (Gear's passes read them all).
+template <bool R>
+void made_up_discs(Particles<R>& p, integrate::Gear3::Data<R>& d, std::size_t n) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const auto pair = [&] { return Vec2(u(rng), u(rng)); };
+  for (std::size_t i = 0; i < n; ++i) p.add(pair(), 0.5 + 0.1 * u(rng), 1.0 + 0.2 * u(rng));
+  for (std::size_t i = 0; i < n; ++i) {
+    p.v[i] = pair(), p.f[i] = pair();
+    if constexpr (R) p.angular.omega[i] = u(rng), p.angular.torque[i] = u(rng);
+  }
+  integrate::Gear3::initialise(p, d, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    d.a[i] = pair(), d.b[i] = pair();
+    if constexpr (R) d.angular.alpha[i] = u(rng), d.angular.beta[i] = u(rng);
+  }
+}
+
+// The largest difference of the linear fields (s, v, a, b and, rotating, dr).
+template <bool R>
+double largest_difference(const Particles<R>& p, const integrate::Gear3::Data<R>& d,
+                          const Particles<R>& q, const integrate::Gear3::Data<R>& e) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    for (const Vec2& x : {Vec2(p.s[i] - q.s[i]), Vec2(p.v[i] - q.v[i]), Vec2(d.a[i] - e.a[i]),
+                          Vec2(d.b[i] - e.b[i])})
+      m = std::max(m, x.template lpNorm<Eigen::Infinity>());
+    if constexpr (R)
+      m = std::max(m, (d.angular.dr[i] - e.angular.dr[i]).template lpNorm<Eigen::Infinity>());
+  }
+  return m;
+}
+
+// Gear's predict and correct (four discs to a vector with AVX-512, one at a time otherwise)
+// against the scheme written out disc by disc, and the same bit for bit whatever ranges the
+// discs are passed in (a team's blocks, a wave's: a group of four split between two).
+template <bool R>
+void gear_passes_match_the_scheme() {
+  using integrate::Gear3;
+  constexpr std::size_t n = 23;  // (not a multiple of the discs per vector)
+  const double dt = 0.01, h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
+  Mat2 h_inv;  // a sheared cell's: every entry counts
+  h_inv << 0.9, 0.13, 0.02, 1.1;
+  Particles<R> p;
+  Gear3::Data<R> d;
+  made_up_discs(p, d, n);
+  Particles<R> want = p, parts = p;
+  Gear3::Data<R> wd = d, pd = d;
+  const Mat2 mr = (Gear3::c0 * 0.5 * dt * dt) * h_inv;
+  for (std::size_t i = 0; i < n; ++i) {  // predict, then correct
+    const Vec2 a0 = wd.a[i], b0 = wd.b[i];
+    const Vec2 dr = dt * want.v[i] + h2 * a0 + h3 * b0;
+    want.s[i] += h_inv * dr;
+    want.v[i] += dt * a0 + h2 * b0;
+    wd.a[i] = a0 + dt * b0;
+    if constexpr (R) wd.angular.dr[i] = dr;
+    const Vec2 da = want.inv_mass[i] * want.f[i] - wd.a[i];
+    want.s[i] += mr * da;
+    want.v[i] += (Gear3::c1 * 0.5 * dt) * da;
+    wd.a[i] += Gear3::c2 * da;
+    wd.b[i] += (3.0 * Gear3::c3 / dt) * da;
+  }
+  Gear3::predict(p, d, dt, h_inv);
+  Gear3::correct(p, d, dt, h_inv);
+  BOOST_TEST(largest_difference(p, d, want, wd) <= 1e-14);  // (values of order 1)
+  const std::size_t cuts[] = {0, 3, 4, 9, 14, 21, n};
+  for (std::size_t c = 0; c + 1 < std::size(cuts); ++c)
+    Gear3::predict(parts, pd, dt, h_inv, NoDiscHook{}, DiscRange{cuts[c], cuts[c + 1]});
+  for (std::size_t c = 0; c + 1 < std::size(cuts); ++c)
+    Gear3::correct(parts, pd, dt, h_inv, NoDiscHook{}, DiscRange{cuts[c], cuts[c + 1]});
+  BOOST_TEST(largest_difference(p, d, parts, pd) == 0.0);
+}
+
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(gear_passes_match_the_scheme_whatever_the_ranges) {
+  gear_passes_match_the_scheme<true>();
+  gear_passes_match_the_scheme<false>();
+}

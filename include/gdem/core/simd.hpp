@@ -211,6 +211,48 @@ inline void store_record(const double* a, const double* b, double c0, double c1,
   const __m512d low = _mm512_mask_insertf64x4(z, 0xff, z, lo, 0);
   _mm512_store_pd(out, _mm512_mask_insertf64x4(low, 0xff, low, hi, 1));
 }
+
+/// The discs' 2-vectors (x0 y0 x1 y1 ...) four discs to a vector, for the steppers' passes:
+/// Eigen's 2-vectors keep a loop to one disc per 128-bit operation. A pass that takes
+/// every group through the same masked operations, its tail included, gives each disc the
+/// same result whatever range it is passed in (a team's blocks, a wave's).
+struct Pairs4 {
+  __mmask8 pairs, singles;  // the group's lanes: x and y of each disc, and one per disc
+  /// Discs i .. i + min(left, 4) - 1.
+  explicit Pairs4(std::size_t left)
+      : pairs(left >= 4 ? 0xff : __mmask8((1u << (2 * left)) - 1)),
+        singles(left >= 4 ? 0x0f : __mmask8((1u << left) - 1)) {}
+  /// The group's 2-vectors from p (disc i's x), zero past its discs.
+  Doubles load(const double* p) const {
+    return Doubles(pairs == 0xff ? _mm512_loadu_pd(p) : _mm512_maskz_loadu_pd(pairs, p));
+  }
+  void store(double* p, const Doubles& x) const {
+    if (pairs == 0xff)
+      _mm512_storeu_pd(p, __m512d(x));
+    else
+      _mm512_mask_storeu_pd(p, pairs, __m512d(x));
+  }
+  /// One double per disc from p (disc i's), each twice: x0 x0 x1 x1 ...
+  Doubles spread(const double* p) const {
+    return Doubles(_mm512_maskz_permutexvar_pd(pairs, _mm512_set_epi64(3, 3, 2, 2, 1, 1, 0, 0),
+                                               _mm512_maskz_loadu_pd(singles, p)));
+  }
+};
+/// A 2x2 matrix applied to four discs' 2-vectors at once: its diagonal and its
+/// anti-diagonal, lane by lane, the second against each pair swapped.
+struct PairMatrix {
+  Doubles diagonal, cross;
+  PairMatrix(double m00, double m01, double m10, double m11) {
+    for (std::size_t l = 0; l < width; l += 2) {
+      diagonal[l] = m00, diagonal[l + 1] = m11;
+      cross[l] = m01, cross[l + 1] = m10;
+    }
+  }
+  Doubles operator*(const Doubles& x) const {
+    const __m512d v(x);
+    return diagonal * x + cross * Doubles(_mm512_mask_permute_pd(v, 0xff, v, 0x55));
+  }
+};
 #else
 inline constexpr bool transposes = false;
 // Declared only, for code that names them in branches discarded without AVX-512.
@@ -232,6 +274,20 @@ template <class... A>
 void image_shift8(A&&...);
 template <class... A>
 void store_interleaved8(A&&...);
+struct Pairs4 {
+  explicit Pairs4(std::size_t);
+  template <class... A>
+  Doubles load(A&&...) const;
+  template <class... A>
+  void store(A&&...) const;
+  template <class... A>
+  Doubles spread(A&&...) const;
+};
+struct PairMatrix {
+  template <class... A>
+  PairMatrix(A&&...);
+  Doubles operator*(const Doubles&) const;
+};
 #endif
 
 /// Writes the lanes of x to out[0 .. lanes).

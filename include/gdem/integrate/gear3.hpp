@@ -7,6 +7,7 @@
 
 #include "gdem/concepts.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/core/simd.hpp"
 #include "gdem/integrate/stability.hpp"
 
 namespace gdem::integrate {
@@ -106,15 +107,35 @@ struct Gear3 {
     [[maybe_unused]] Vec2* increment = nullptr;  // (rotating scenes: the kernel's dr)
     if constexpr (R) increment = d.angular.dr.data();
     const std::size_t first = r.begin, n = r.end_of(q.n);
-    for (std::size_t i = first; i < n; ++i) {
-      const Vec2 dr = dt * v[i] + h2 * a[i] + h3 * b[i];
-      s[i] += h_inv * dr;
-      v[i] += dt * a[i] + h2 * b[i];
-      a[i] += dt * b[i];
-      if constexpr (R)
-        increment[i] = dr;
-      else
-        after(i);
+    if constexpr (simd::transposes) {
+      // four discs to a vector (a native frictional Gear step ~5 % faster than with Eigen's
+      // 2-vectors), the hook in a pass of its own
+      const simd::PairMatrix l(h_inv(0, 0), h_inv(0, 1), h_inv(1, 0), h_inv(1, 1));
+      double *const sd = s->data(), *const vd = v->data(), *const ad = a->data();
+      const double* const bd = b->data();
+      for (std::size_t i = first; i < n; i += 4) {
+        const simd::Pairs4 g(n - i);
+        const std::size_t k = 2 * i;
+        const simd::Doubles vk = g.load(vd + k), ak = g.load(ad + k), bk = g.load(bd + k);
+        const simd::Doubles dr = dt * vk + h2 * ak + h3 * bk;
+        g.store(sd + k, g.load(sd + k) + l * dr);
+        g.store(vd + k, vk + (dt * ak + h2 * bk));
+        g.store(ad + k, ak + dt * bk);
+        if constexpr (R) g.store(increment->data() + k, dr);
+      }
+      if constexpr (!R)
+        for (std::size_t i = first; i < n; ++i) after(i);
+    } else {
+      for (std::size_t i = first; i < n; ++i) {
+        const Vec2 dr = dt * v[i] + h2 * a[i] + h3 * b[i];
+        s[i] += h_inv * dr;
+        v[i] += dt * a[i] + h2 * b[i];
+        a[i] += dt * b[i];
+        if constexpr (R)
+          increment[i] = dr;
+        else
+          after(i);
+      }
     }
     if constexpr (R) {
       double* const alpha = d.angular.alpha.data();
@@ -150,12 +171,29 @@ struct Gear3 {
     const double* const inv_mass = q.inv_mass;
     Vec2* const a = d.a.data();
     Vec2* const b = d.b.data();
-    for (std::size_t i = first; i < n; ++i) {
-      const Vec2 da = inv_mass[i] * f[i] - a[i];
-      s[i] += mr * da;
-      v[i] += kv * da;
-      a[i] += c2 * da;
-      b[i] += kb * da;
+    if constexpr (simd::transposes) {  // (four discs to a vector, as in predict)
+      const simd::PairMatrix m(mr(0, 0), mr(0, 1), mr(1, 0), mr(1, 1));
+      double *const sd = s->data(), *const vd = v->data(), *const ad = a->data();
+      double* const bd = b->data();
+      const double* const fd = f->data();
+      for (std::size_t i = first; i < n; i += 4) {
+        const simd::Pairs4 g(n - i);
+        const std::size_t k = 2 * i;
+        const simd::Doubles ak = g.load(ad + k);
+        const simd::Doubles da = g.spread(inv_mass + i) * g.load(fd + k) - ak;
+        g.store(sd + k, g.load(sd + k) + m * da);
+        g.store(vd + k, g.load(vd + k) + kv * da);
+        g.store(ad + k, ak + c2 * da);
+        g.store(bd + k, g.load(bd + k) + kb * da);
+      }
+    } else {
+      for (std::size_t i = first; i < n; ++i) {
+        const Vec2 da = inv_mass[i] * f[i] - a[i];
+        s[i] += mr * da;
+        v[i] += kv * da;
+        a[i] += c2 * da;
+        b[i] += kb * da;
+      }
     }
     if constexpr (R) {
       const auto& an = q.angular;
