@@ -400,9 +400,51 @@ void gear_passes_match_the_scheme() {
   BOOST_TEST(largest_difference(p, d, parts, pd) == 0.0);
 }
 
+// The same for Verlet's kick-drift and kick (particles.hpp).
+template <bool R>
+void verlet_passes_match_the_scheme() {
+  using integrate::VelocityVerlet;
+  constexpr std::size_t n = 23;
+  const double dt = 0.01;
+  Mat2 h_inv;
+  h_inv << 0.9, 0.13, 0.02, 1.1;
+  Particles<R> p;
+  integrate::Gear3::Data<R> unused;
+  made_up_discs(p, unused, n);
+  Particles<R> want = p, parts = p;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2 half = want.v[i] + (0.5 * dt * want.inv_mass[i]) * want.f[i];
+    want.s[i] += (h_inv * dt) * half;
+    want.v[i] = half + (0.5 * dt * want.inv_mass[i]) * want.f[i];
+    if constexpr (R) {
+      auto& a = want.angular;
+      a.omega[i] += 2.0 * (0.5 * dt * a.inv_inertia[i] * a.torque[i]);
+    }
+  }
+  VelocityVerlet::Data<R> d;
+  VelocityVerlet::predict(p, d, dt, h_inv);
+  VelocityVerlet::correct(p, d, dt, h_inv);
+  double m = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    m = std::max({m, (p.s[i] - want.s[i]).template lpNorm<Eigen::Infinity>(),
+                  (p.v[i] - want.v[i]).template lpNorm<Eigen::Infinity>()});
+    if constexpr (R) m = std::max(m, std::abs(p.angular.omega[i] - want.angular.omega[i]));
+  }
+  BOOST_TEST(m <= 1e-14);
+  const std::size_t cuts[] = {0, 3, 4, 9, 14, 21, n};
+  for (std::size_t c = 0; c + 1 < std::size(cuts); ++c)
+    VelocityVerlet::predict(parts, d, dt, h_inv, NoDiscHook{}, DiscRange{cuts[c], cuts[c + 1]});
+  for (std::size_t c = 0; c + 1 < std::size(cuts); ++c)
+    VelocityVerlet::correct(parts, d, dt, h_inv, NoDiscHook{}, DiscRange{cuts[c], cuts[c + 1]});
+  BOOST_TEST((parts.s == p.s && parts.v == p.v));
+  if constexpr (R) BOOST_TEST((parts.angular.omega == p.angular.omega));
+}
+
 }  // namespace
 
-BOOST_AUTO_TEST_CASE(gear_passes_match_the_scheme_whatever_the_ranges) {
+BOOST_AUTO_TEST_CASE(steppers_passes_match_their_schemes_whatever_the_ranges) {
   gear_passes_match_the_scheme<true>();
   gear_passes_match_the_scheme<false>();
+  verlet_passes_match_the_scheme<true>();
+  verlet_passes_match_the_scheme<false>();
 }
