@@ -213,9 +213,10 @@ inline void store_record(const double* a, const double* b, double c0, double c1,
 }
 
 /// The discs' 2-vectors (x0 y0 x1 y1 ...) four discs to a vector, for the steppers' passes:
-/// Eigen's 2-vectors keep a loop to one disc per 128-bit operation. A pass that takes
-/// every group through the same masked operations, its tail included, gives each disc the
-/// same result whatever range it is passed in (a team's blocks, a wave's).
+/// Eigen's 2-vectors keep a loop to one disc per 128-bit operation. A whole group is loaded
+/// and stored plainly, a range's tail with masks (masked stores for every group made native
+/// Gear 0.95 of its 2-vector build, against 1.06-1.11 so); the arithmetic is the same, so
+/// each disc gets the same result whatever range it is passed in (a team's block, a wave's).
 struct Pairs4 {
   __mmask8 pairs, singles;  // the group's lanes: x and y of each disc, and one per disc
   /// Discs i .. i + min(left, 4) - 1.

@@ -108,8 +108,8 @@ struct Gear3 {
     if constexpr (R) increment = d.angular.dr.data();
     const std::size_t first = r.begin, n = r.end_of(q.n);
     if constexpr (simd::transposes) {
-      // four discs to a vector (a native frictional Gear step ~5 % faster than with Eigen's
-      // 2-vectors), the hook in a pass of its own
+      // four discs to a vector, here and in correct (native frictional Gear 1.06-1.11x its
+      // build with Eigen's 2-vectors: docs/performance.md), the hook in a pass of its own
       const simd::PairMatrix l(h_inv(0, 0), h_inv(0, 1), h_inv(1, 0), h_inv(1, 1));
       double *const sd = s->data(), *const vd = v->data(), *const ad = a->data();
       const double* const bd = b->data();
