@@ -409,8 +409,8 @@ void verlet_passes_match_the_scheme() {
   Mat2 h_inv;
   h_inv << 0.9, 0.13, 0.02, 1.1;
   Particles<R> p;
-  integrate::Gear3::Data<R> unused;
-  made_up_discs(p, unused, n);
+  integrate::Gear3::Data<R> gear_fields;  // (made up too; Verlet reads none of them)
+  made_up_discs(p, gear_fields, n);
   Particles<R> want = p, parts = p;
   for (std::size_t i = 0; i < n; ++i) {
     const Vec2 half = want.v[i] + (0.5 * dt * want.inv_mass[i]) * want.f[i];
