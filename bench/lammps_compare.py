@@ -35,7 +35,8 @@
    the skin, as LAMMPS's list; gdem's default evaluates a list filtered from the candidates
    with a thinner skin, search::VerletList). Each ratio is given twice: of the whole runs,
    and of their median segments of 20 steps (gdem-bench --segments), which stalls of the
-   machine lasting milliseconds do not move.
+   machine lasting milliseconds do not move. One thread also runs pinned to each other CPU,
+   and two threads are given against the faster CPU's one thread of the same round too.
 """
 import argparse
 import json
@@ -288,6 +289,13 @@ def main():
     variants = {"base": [], "gear3": ["--integrator", "gear3"], "shear": ["--cell", "shear"],
                 "frictionless": ["--law", "frictionless"], "threads2": ["--threads", "2"],
                 "one_level_list": ["--inner-skin", repr(a.skin)]}
+    # One thread on each other CPU too: two threads are taken against the faster one-thread
+    # run of the same round, as the VM's virtual CPUs run at different speeds and which one is
+    # faster changes within minutes (docs/performance.md, Two threads).
+    pinned = os.sched_getaffinity(0) if every_cpu else set()
+    others = sorted(every_cpu - pinned) if every_cpu else []
+    for c in others:
+        variants[f"one_thread_cpu{c}"] = []
     # Each run also timed in segments of 20 steps (gdem-bench --segments): the median
     # segment's speed is what a run gives where the machine does not stall it (on this VM a
     # virtual CPU is taken away for ~4 ms at times, which a team of two, waiting at every
@@ -300,6 +308,8 @@ def main():
             args = common + ["--zeta", repr(a.zeta), "--steps", str(a.steps),
                              "--segments", str(segments)] + extra  # later wins
             cpus = every_cpu if v == "threads2" else None  # (two threads: every CPU)
+            if v.startswith("one_thread_cpu"):
+                cpus = {int(v[len("one_thread_cpu"):])}
             out = gdem_bench(fast, data, args, cpus)
             speeds[v].append(out["particle_steps_per_second"])
             segment_speeds[v].append(out["segment_particle_steps_per_second"]["median"])
@@ -314,6 +324,15 @@ def main():
               f" {statistics.median(r):.3f} (median of {a.runs}; range {min(r):.3f}-{max(r):.3f});"
               f" of the median segments {statistics.median(q):.3f}"
               f" ({min(q):.3f}-{max(q):.3f})")
+    if others:
+        report["threads2_over_faster_cpu"] = {}
+        for kind, sp in (("whole runs", speeds), ("median segments", segment_speeds)):
+            ones = [sp["base"]] + [sp[f"one_thread_cpu{c}"] for c in others]
+            r = [t / max(col) for t, col in zip(sp["threads2"], zip(*ones))]
+            report["threads2_over_faster_cpu"][kind] = r
+            print(f"within gdem: threads2 / the faster CPU's one thread in the same round"
+                  f" ({kind}): {statistics.median(r):.3f} (median of {a.runs};"
+                  f" range {min(r):.3f}-{max(r):.3f})")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(report, f, indent=1)

@@ -440,7 +440,63 @@ void verlet_passes_match_the_scheme() {
   if constexpr (R) BOOST_TEST((parts.angular.omega == p.angular.omega));
 }
 
+// A step's correct and the next one's predict as one pass (gdem::FusesSteps, what the driver
+// runs between the steps of a fixed cell), over the whole range and over ranges cut inside
+// groups of four, against the two passes: the same bit for bit, every field. The two steps
+// see the same made-up forces (what is compared is the passes' arithmetic, not the physics).
+template <class Step, bool R>
+void fused_passes_match_the_passes(const char* name) {
+  constexpr std::size_t n = 23;
+  const double dt = 0.01;
+  Mat2 h_inv;
+  h_inv << 0.9, 0.13, 0.02, 1.1;
+  Particles<R> p;
+  integrate::Gear3::Data<R> gear;
+  made_up_discs(p, gear, n);
+  typename Step::template Data<R> d;
+  if constexpr (std::is_same_v<Step, integrate::Gear3>) d = gear;
+  const Particles<R> p0 = p;
+  const auto d0 = d;
+  Step::predict(p, d, dt, h_inv);
+  Step::correct(p, d, dt, h_inv);
+  Step::predict(p, d, dt, h_inv);
+  Step::correct(p, d, dt, h_inv);
+  const auto same = [&](const Particles<R>& q,
+                        [[maybe_unused]] const typename Step::template Data<R>& e) {
+    bool ok = q.s == p.s && q.v == p.v;
+    if constexpr (R) ok = ok && q.angular.omega == p.angular.omega;
+    if constexpr (std::is_same_v<Step, integrate::Gear3>) {
+      ok = ok && e.a == d.a && e.b == d.b;
+      if constexpr (R)
+        ok = ok && e.angular.alpha == d.angular.alpha && e.angular.beta == d.angular.beta &&
+             e.angular.dr == d.angular.dr && e.angular.dtheta == d.angular.dtheta;
+    }
+    return ok;
+  };
+  const std::vector<std::vector<std::size_t>> splits = {{0, n}, {0, 3, 4, 9, 14, 21, n}};
+  for (const auto& cuts : splits) {
+    Particles<R> q = p0;
+    auto e = d0;
+    Step::predict(q, e, dt, h_inv);
+    for (std::size_t c = 0; c + 1 < cuts.size(); ++c)
+      Step::correct_predict(q, e, dt, h_inv, NoDiscHook{}, NoDiscHook{},
+                            DiscRange{cuts[c], cuts[c + 1]});
+    Step::correct(q, e, dt, h_inv);
+    BOOST_TEST(same(q, e), name << (R ? ", rotating, " : ", ") << cuts.size() - 1 << " ranges");
+  }
+  BOOST_TEST(!same(p0, d0), name);  // (not vacuous: the two steps changed the state)
+}
+
 }  // namespace
+
+BOOST_AUTO_TEST_CASE(fused_steppers_passes_are_their_two_passes_bit_for_bit) {
+  fused_passes_match_the_passes<integrate::Gear3, true>("Gear3");
+  fused_passes_match_the_passes<integrate::Gear3, false>("Gear3");
+  fused_passes_match_the_passes<integrate::VelocityVerlet, true>("VelocityVerlet");
+  fused_passes_match_the_passes<integrate::VelocityVerlet, false>("VelocityVerlet");
+  fused_passes_match_the_passes<integrate::SymplecticEuler, true>("SymplecticEuler");
+  fused_passes_match_the_passes<integrate::SymplecticEuler, false>("SymplecticEuler");
+}
 
 BOOST_AUTO_TEST_CASE(steppers_passes_match_their_schemes_whatever_the_ranges) {
   gear_passes_match_the_scheme<true>();

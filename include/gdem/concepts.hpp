@@ -110,16 +110,21 @@ concept VectorisedLaw =
 /// The hooks f (default `NoDiscHook`) let the driver fuse its own per-disc work into the
 /// stepper's passes (packing the kernel's records after predict, gathering each disc's contact
 /// forces in correct): one pass over the discs instead of two. (A stepper may call them in a
-/// pass of their own where its loops vectorise without them: Gear3 does, measured faster.) The
-/// passes are plain loops over r, with no barrier: the driver places the barriers where it
-/// reads other discs. Rotations are integrated only when `p` is
-/// `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
+/// pass of their own where its loops vectorise without them: Gear3 does, measured faster. The
+/// built-in steppers take them into their passes by value: held by reference in a pass that
+/// the compiler keeps as a function of its own, the force sums took about a third more of a
+/// Gear step in a perf profile, docs/performance.md.) The passes are plain loops over r, with
+/// no barrier: the driver places the barriers where it reads other discs. Rotations are
+/// integrated only when `p` is `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
 /// started with the jerk (Gear); `S::increments_are_dt_velocity` true where the step's
 /// displacement and rotation are exactly dr = dt v and dtheta = dt w of the velocities predict
 /// leaves (the kick-drift steppers): predict then stores neither, and the contact kernel forms
 /// dt (v_j - v_i) and dt w itself. Otherwise predict stores them in its own rotating data,
 /// `d.angular.dr` and `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper does not
-/// need them carries no such arrays.
+/// need them carries no such arrays. Also optional, `S::correct_predict(p, d, dt, h_inv, f, g,
+/// r)` (`FusesSteps`): correct(f) of one step and predict(g) of the next as one pass, the same
+/// result bit for bit; the driver calls it between the steps of a fixed cell, where nothing
+/// happens between the two (a deforming cell moves between them).
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {
@@ -132,6 +137,14 @@ concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<
 };
 template <class S>
 concept Stepper = StepperFor<S, false> && StepperFor<S, true>;
+/// A stepper that runs one step's correct and the next step's predict as one pass.
+template <class S>
+concept FusesSteps = requires(Particles<true>& p, typename S::template Data<true>& d,
+                              Particles<false>& q, typename S::template Data<false>& e, double dt,
+                              const Mat2& h_inv) {
+  S::correct_predict(p, d, dt, h_inv, NoDiscHook{}, NoDiscHook{}, DiscRange{});
+  S::correct_predict(q, e, dt, h_inv, NoDiscHook{}, NoDiscHook{}, DiscRange{});
+};
 /// A stepper whose increments are dt times its velocities (see `S::increments_are_dt_velocity`).
 template <class S>
 concept IncrementsFromVelocity = requires { requires S::increments_are_dt_velocity; };

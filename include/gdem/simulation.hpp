@@ -487,9 +487,10 @@ class Simulation {
     DiscRange discs = mine();
     const auto team_clock = [team] { return team > 1 ? parallel::ticks() : 0; };  // (a team's only)
     std::uint64_t busy = 0;  // (this thread's ticks in its discs' passes since the contacts)
+    bool predicted = false;  // (by the step before, with its correct: fused_steps)
     for (std::size_t k = 0; k < n; ++k) {
       std::uint64_t t0 = team_clock();
-      Step::predict(p_, step_data_, dt_, cell_.h_inv(), record_pack(), discs);
+      if (!predicted) Step::predict(p_, step_data_, dt_, cell_.h_inv(), record_pack(), discs);
       busy += team_clock() - t0;
       disc_split_.note(t, busy);
       busy = 0;
@@ -530,7 +531,14 @@ class Simulation {
       discs = mine();
       // (the gather's pointers taken after this step's rebuild, if there was one)
       t0 = team_clock();
-      Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather(), discs);
+      predicted = false;
+      if constexpr (fused_steps)
+        if (k + 1 < n) {  // (the next step's predict with this one's correct)
+          Step::correct_predict(p_, step_data_, dt_, cell_.h_inv(), force_gather(), record_pack(),
+                                discs);
+          predicted = true;
+        }
+      if (!predicted) Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather(), discs);
       busy = team_clock() - t0;
       if constexpr (Cell::deforming) {
         GDEM_PRAGMA(omp barrier)
@@ -555,6 +563,10 @@ class Simulation {
       }
     }
   }
+  // Whether a step's correct and the next one's predict run as one pass (gdem::FusesSteps):
+  // in a fixed cell nothing happens between them (a deforming cell moves there), and one pass
+  // reads and writes each disc's values once instead of twice.
+  static constexpr bool fused_steps = !Cell::deforming && FusesSteps<Step>;
   // Discs per thread's block are multiples of this (no cache line of the discs' arrays, nor
   // of their records, is written by two threads).
   static constexpr std::size_t disc_align = 8;

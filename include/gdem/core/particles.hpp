@@ -113,86 +113,86 @@ struct DiscRange {
   std::size_t end_of(std::size_t n) const { return end < n ? end : n; }
 };
 
-/// The kick and drift of the kick-drift steppers in one pass over the discs:
-///   v += tau F/m,  w += tau T/I,  s += h^-1 dt v.
-/// The step's displacement and rotation are dt v and dt w of the velocities it leaves (the
-/// slip of the tangential springs: the contact kernel forms them, nothing stores them).
-/// tau = 0 is a drift alone. `after(i)` is called once disc i is done (the driver's per-disc
-/// work); no closing barrier. Discs `r` only.
+/// The passes of the kick-drift steppers: one step's closing kick and the next step's kick
+/// and drift, either or both in one pass over the discs:
+///   Close:  before(i), then v += tau_close F/m,  w += tau_close T/I
+///   Open:   v += tau_open F/m,  w += tau_open T/I,  s += h^-1 dt v, then after(i)
+/// (Verlet's correct is a closing half kick, its predict an opening one; symplectic Euler
+/// closes with a whole kick and opens with a drift alone, tau_open = 0.) Both in one pass is
+/// what the driver runs between two steps in a fixed cell (gdem::FusesSteps): each disc's
+/// arithmetic is that of the two passes, in the same order, so the result is the same bit for
+/// bit. The step's displacement and rotation are dt v and dt w of the velocities it leaves
+/// (the slip of the tangential springs: the contact kernel forms them, nothing stores them).
+/// `before(i)` and `after(i)` are the driver's per-disc work; no closing barrier. Discs `r`
+/// only.
 ///
 /// With AVX-512, in a rotating scene, the linear part takes four discs to a vector
-/// (simd::Pairs4), the spins and `after` a pass each; otherwise one pass, `after` fused, each
-/// disc's 2-vectors one SSE register. Measured on the A-0 packing (native build, one CPU,
-/// 2026-12-20): frictional Verlet 1.046 with both kick_drift and kick so; frictionless 0.945,
-/// the hook's fused pass being worth more than the vectors in a pass this light (kept fused).
-template <bool R, class After = NoDiscHook>
-void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {},
-                DiscRange r = {}) {
-  const Mat2 m = h_inv * dt;
+/// (simd::Pairs4), the spins and each hook a pass of their own; otherwise one pass, the hooks
+/// fused, each disc's 2-vectors one SSE register. Measured on the A-0 packing (native build,
+/// one CPU, 2026-12-20): frictional Verlet 1.046 with both passes so; frictionless 0.945, the
+/// hooks' fused pass being worth more than the vectors in a pass this light (kept fused).
+template <bool Close, bool Open, bool R, class Before, class After>
+void kicks(Particles<R>& p, double tau_close, double tau_open, double dt, const Mat2& h_inv,
+           Before before, After after, DiscRange r) {
+  [[maybe_unused]] const Mat2 m = h_inv * dt;
   const DiscArrays<R> d(p);
   const std::size_t first = r.begin, end = r.end_of(d.n);
   if constexpr (simd::transposes && R) {
+    if constexpr (Close)
+      for (std::size_t i = first; i < end; ++i) before(i);
     const simd::PairMatrix pm(m(0, 0), m(0, 1), m(1, 0), m(1, 1));
     double *const sd = d.s->data(), *const vd = d.v->data();
     const double* const fd = d.f->data();
     for (std::size_t i = first; i < end; i += 4) {
       const simd::Pairs4 g(end - i);
       const std::size_t k = 2 * i;
-      const simd::Doubles vk = g.load(vd + k) + (tau * g.spread(d.inv_mass + i)) * g.load(fd + k);
+      const simd::Doubles fk = g.load(fd + k), im = g.spread(d.inv_mass + i);
+      simd::Doubles vk = g.load(vd + k);
+      if constexpr (Close) vk = vk + (tau_close * im) * fk;
+      if constexpr (Open) vk = vk + (tau_open * im) * fk;
       g.store(vd + k, vk);
-      g.store(sd + k, g.load(sd + k) + pm * vk);
+      if constexpr (Open) g.store(sd + k, g.load(sd + k) + pm * vk);
     }
     const auto& a = d.angular;
-    for (std::size_t i = first; i < end; ++i)
-      a.omega[i] = a.omega[i] + tau * a.inv_inertia[i] * a.torque[i];
-    for (std::size_t i = first; i < end; ++i) after(i);
+    for (std::size_t i = first; i < end; ++i) {
+      double w = a.omega[i];
+      if constexpr (Close) w = w + tau_close * a.inv_inertia[i] * a.torque[i];
+      if constexpr (Open) w = w + tau_open * a.inv_inertia[i] * a.torque[i];
+      a.omega[i] = w;
+    }
+    if constexpr (Open)
+      for (std::size_t i = first; i < end; ++i) after(i);
   } else {
     for (std::size_t i = first; i < end; ++i) {
-      const Vec2 v = d.v[i] + (tau * d.inv_mass[i]) * d.f[i];
+      if constexpr (Close) before(i);
+      Vec2 v = d.v[i];
+      if constexpr (Close) v = v + (tau_close * d.inv_mass[i]) * d.f[i];
+      if constexpr (Open) v = v + (tau_open * d.inv_mass[i]) * d.f[i];
       d.v[i] = v;
-      d.s[i] += m * v;
+      if constexpr (Open) d.s[i] += m * v;
       if constexpr (R) {
         const auto& a = d.angular;
-        const double w = a.omega[i] + tau * a.inv_inertia[i] * a.torque[i];
+        double w = a.omega[i];
+        if constexpr (Close) w = w + tau_close * a.inv_inertia[i] * a.torque[i];
+        if constexpr (Open) w = w + tau_open * a.inv_inertia[i] * a.torque[i];
         a.omega[i] = w;
       }
-      after(i);
+      if constexpr (Open) after(i);
     }
   }
 }
 
-/// The kick alone, v += tau F/m and w += tau T/I (Verlet's closing half kick, symplectic
-/// Euler's corrector), with `before(i)` called before disc i's force is read; no closing
-/// barrier. Discs `r` only. Vectors as in kick_drift (`before` then a pass of its own).
+/// The opening kick and drift alone (tau = 0: a drift alone).
+template <bool R, class After = NoDiscHook>
+void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {},
+                DiscRange r = {}) {
+  kicks<false, true>(p, 0.0, tau, dt, h_inv, NoDiscHook{}, after, r);
+}
+
+/// The closing kick alone.
 template <bool R, class Before = NoDiscHook>
 void kick(Particles<R>& p, double tau, Before&& before = {}, DiscRange r = {}) {
-  const DiscArrays<R> d(p);
-  const std::size_t first = r.begin, end = r.end_of(d.n);
-  if constexpr (simd::transposes && R) {
-    for (std::size_t i = first; i < end; ++i) before(i);
-    double* const vd = d.v->data();
-    const double* const fd = d.f->data();
-    for (std::size_t i = first; i < end; i += 4) {
-      const simd::Pairs4 g(end - i);
-      const std::size_t k = 2 * i;
-      g.store(vd + k, g.load(vd + k) + (tau * g.spread(d.inv_mass + i)) * g.load(fd + k));
-    }
-    const auto& a = d.angular;
-    for (std::size_t i = first; i < end; ++i)
-      a.omega[i] = a.omega[i] + tau * a.inv_inertia[i] * a.torque[i];
-  } else {
-    for (std::size_t i = first; i < end; ++i) {
-      before(i);
-      d.v[i] += (tau * d.inv_mass[i]) * d.f[i];
-      if constexpr (R) d.angular.omega[i] += tau * d.angular.inv_inertia[i] * d.angular.torque[i];
-    }
-  }
-}
-
-/// The drift r += v dt alone (symplectic Euler's prediction).
-template <bool R, class After = NoDiscHook>
-void drift(Particles<R>& p, double dt, const Mat2& h_inv, After&& after = {}, DiscRange r = {}) {
-  kick_drift(p, 0.0, dt, h_inv, after, r);
+  kicks<true, false>(p, tau, 0.0, 0.0, Mat2::Identity(), before, NoDiscHook{}, r);
 }
 
 }  // namespace gdem

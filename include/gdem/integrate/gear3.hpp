@@ -97,115 +97,124 @@ struct Gear3 {
   template <bool R, class After = NoDiscHook>
   static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv, After&& after = {},
                       DiscRange r = {}) {
-    const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
-    const DiscArrays<R> q(p);  // (the pointers taken once)
-    Vec2* const s = q.s;
-    Vec2* const v = q.v;
-    Vec2* const a = d.a.data();
-    const Vec2* const b = d.b.data();
-    [[maybe_unused]] const auto& an = q.angular;
-    [[maybe_unused]] Vec2* increment = nullptr;  // (rotating scenes: the kernel's dr)
-    if constexpr (R) increment = d.angular.dr.data();
-    const std::size_t first = r.begin, n = r.end_of(q.n);
-    if constexpr (simd::transposes) {
-      // four discs to a vector, here and in correct (native frictional Gear 1.06-1.11x its
-      // build with Eigen's 2-vectors: docs/performance.md), the hook in a pass of its own
-      const simd::PairMatrix l(h_inv(0, 0), h_inv(0, 1), h_inv(1, 0), h_inv(1, 1));
-      double *const sd = s->data(), *const vd = v->data(), *const ad = a->data();
-      const double* const bd = b->data();
-      for (std::size_t i = first; i < n; i += 4) {
-        const simd::Pairs4 g(n - i);
-        const std::size_t k = 2 * i;
-        const simd::Doubles vk = g.load(vd + k), ak = g.load(ad + k), bk = g.load(bd + k);
-        const simd::Doubles dr = dt * vk + h2 * ak + h3 * bk;
-        g.store(sd + k, g.load(sd + k) + l * dr);
-        g.store(vd + k, vk + (dt * ak + h2 * bk));
-        g.store(ad + k, ak + dt * bk);
-        if constexpr (R) g.store(increment->data() + k, dr);
-      }
-      if constexpr (!R)
-        for (std::size_t i = first; i < n; ++i) after(i);
-    } else {
-      for (std::size_t i = first; i < n; ++i) {
-        const Vec2 dr = dt * v[i] + h2 * a[i] + h3 * b[i];
-        s[i] += h_inv * dr;
-        v[i] += dt * a[i] + h2 * b[i];
-        a[i] += dt * b[i];
-        if constexpr (R)
-          increment[i] = dr;
-        else
-          after(i);
-      }
-    }
-    if constexpr (R) {
-      double* const alpha = d.angular.alpha.data();
-      const double* const beta = d.angular.beta.data();
-      double* const dtheta = d.angular.dtheta.data();
-      for (std::size_t i = first; i < n; ++i) {
-        // The rotation over the step, from the same Taylor series as the displacement.
-        dtheta[i] = dt * an.omega[i] + h2 * alpha[i] + h3 * beta[i];
-        an.omega[i] += dt * alpha[i] + h2 * beta[i];
-        alpha[i] += dt * beta[i];
-      }
-      // the hook in a pass of its own, as in correct: the loops above then vectorise (fused
-      // into the angular loop it cost ~2-4 % of a Gear step, same-run A/B, native build)
-      for (std::size_t i = first; i < n; ++i) after(i);
-    }
+    pass<false, true>(p, d, dt, h_inv, NoDiscHook{}, after, r);
   }
 
   template <bool R, class Before = NoDiscHook>
   static void correct(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
                       Before&& before = {}, DiscRange r = {}) {
-    // With D = (F/m - a_pred) dt^2/2, unscaled: r += c0 D, v += (c1 / dt) D, a += (2 c2 / dt^2) D,
-    // b += (6 c3 / dt^3) D.
+    pass<true, false>(p, d, dt, h_inv, before, NoDiscHook{}, r);
+  }
+
+  /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
+  template <bool R, class Before, class After>
+  static void correct_predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
+                              Before&& before, After&& after, DiscRange r = {}) {
+    pass<true, true>(p, d, dt, h_inv, before, after, r);
+  }
+
+ private:
+  /// The corrector (Correct: `before(i)` first, then each disc's D = (F/m - a_pred) dt^2/2
+  /// applied to its four values), the predictor (Predict: each disc's Taylor step, then
+  /// `after(i)`), or both, the corrector first: each disc's arithmetic is that of the two
+  /// passes in turn, so the result is the same bit for bit. With AVX-512 the linear values
+  /// go four discs to a vector (simd::Pairs4: native frictional Gear 1.06-1.11x its build
+  /// with Eigen's 2-vectors, docs/performance.md); the angular ones in a loop of their own.
+  /// `before` runs as a pass of its own (fused into the corrector's loop it cost ~10 % of a
+  /// Gear step), `after` too where the linear loop is vectorised or the scene rotates (fused
+  /// into the angular loop it cost ~2-4 %: same-run A/Bs, native build).
+  template <bool Correct, bool Predict, bool R, class Before, class After>
+  static void pass(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv, Before before,
+                   After after, DiscRange r) {
+    // With D unscaled: r += c0 D, v += (c1 / dt) D, a += (2 c2 / dt^2) D, b += (6 c3 / dt^3) D.
     const double kr = c0 * 0.5 * dt * dt, kv = c1 * 0.5 * dt, kb = 3.0 * c3 / dt;
+    const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
     const Mat2 mr = kr * h_inv;
-    // the hook in a pass of its own: fused into the corrector's loop it cost ~10 % of a Gear
-    // step (same-run A/B, native build)
+    // One disc's (or one group's) values: the corrector's D from the acceleration F/m, then
+    // the predictor's step and its increment dr.
+    const auto advance = [&]<class X, class M>(X& s, X& v, X& a, X& b, const X& accel, const M& ms,
+                                               const M& l, X& dr) {
+      if constexpr (Correct) {
+        const X da = accel - a;
+        s = s + ms * da;
+        v = v + kv * da;
+        a = a + c2 * da;
+        b = b + kb * da;
+      }
+      if constexpr (Predict) {
+        dr = dt * v + h2 * a + h3 * b;
+        s = s + l * dr;
+        v = v + (dt * a + h2 * b);
+        a = a + dt * b;
+      }
+    };
     const DiscArrays<R> q(p);  // (the pointers taken once)
     const std::size_t first = r.begin, n = r.end_of(q.n);
-    for (std::size_t i = first; i < n; ++i) before(i);
+    constexpr bool after_apart = simd::transposes || R;
+    if constexpr (Correct)
+      for (std::size_t i = first; i < n; ++i) before(i);
     Vec2* const s = q.s;
     Vec2* const v = q.v;
     const Vec2* const f = q.f;
     const double* const inv_mass = q.inv_mass;
     Vec2* const a = d.a.data();
     Vec2* const b = d.b.data();
-    if constexpr (simd::transposes) {  // (four discs to a vector, as in predict)
-      const simd::PairMatrix m(mr(0, 0), mr(0, 1), mr(1, 0), mr(1, 1));
+    [[maybe_unused]] Vec2* increment = nullptr;  // (rotating scenes: the kernel's dr)
+    if constexpr (R && Predict) increment = d.angular.dr.data();
+    if constexpr (simd::transposes) {
+      const simd::PairMatrix ms(mr(0, 0), mr(0, 1), mr(1, 0), mr(1, 1));
+      const simd::PairMatrix l(h_inv(0, 0), h_inv(0, 1), h_inv(1, 0), h_inv(1, 1));
       double *const sd = s->data(), *const vd = v->data(), *const ad = a->data();
       double* const bd = b->data();
       const double* const fd = f->data();
       for (std::size_t i = first; i < n; i += 4) {
         const simd::Pairs4 g(n - i);
         const std::size_t k = 2 * i;
-        const simd::Doubles ak = g.load(ad + k);
-        const simd::Doubles da = g.spread(inv_mass + i) * g.load(fd + k) - ak;
-        g.store(sd + k, g.load(sd + k) + m * da);
-        g.store(vd + k, g.load(vd + k) + kv * da);
-        g.store(ad + k, ak + c2 * da);
-        g.store(bd + k, g.load(bd + k) + kb * da);
+        simd::Doubles sk = g.load(sd + k), vk = g.load(vd + k), ak = g.load(ad + k),
+                      bk = g.load(bd + k), accel, dr;
+        if constexpr (Correct) accel = g.spread(inv_mass + i) * g.load(fd + k);
+        advance(sk, vk, ak, bk, accel, ms, l, dr);
+        g.store(sd + k, sk);
+        g.store(vd + k, vk);
+        g.store(ad + k, ak);
+        if constexpr (Correct) g.store(bd + k, bk);
+        if constexpr (R && Predict) g.store(increment->data() + k, dr);
       }
     } else {
       for (std::size_t i = first; i < n; ++i) {
-        const Vec2 da = inv_mass[i] * f[i] - a[i];
-        s[i] += mr * da;
-        v[i] += kv * da;
-        a[i] += c2 * da;
-        b[i] += kb * da;
+        Vec2 accel = Vec2::Zero(), dr;
+        if constexpr (Correct) accel = inv_mass[i] * f[i];
+        advance(s[i], v[i], a[i], b[i], accel, mr, h_inv, dr);
+        if constexpr (R && Predict) increment[i] = dr;
+        if constexpr (Predict && !after_apart) after(i);
       }
     }
     if constexpr (R) {
       const auto& an = q.angular;
       double* const alpha = d.angular.alpha.data();
       double* const beta = d.angular.beta.data();
+      double* const dtheta = d.angular.dtheta.data();
       for (std::size_t i = first; i < n; ++i) {
-        const double da = an.inv_inertia[i] * an.torque[i] - alpha[i];
-        an.omega[i] += kv * da;
-        alpha[i] += c2 * da;
-        beta[i] += kb * da;
+        double w = an.omega[i], al = alpha[i], be = beta[i];
+        if constexpr (Correct) {
+          const double da = an.inv_inertia[i] * an.torque[i] - al;
+          w = w + kv * da;
+          al = al + c2 * da;
+          be = be + kb * da;
+          beta[i] = be;
+        }
+        if constexpr (Predict) {
+          // The rotation over the step, from the same Taylor series as the displacement.
+          dtheta[i] = dt * w + h2 * al + h3 * be;
+          w = w + (dt * al + h2 * be);
+          al = al + dt * be;
+        }
+        an.omega[i] = w;
+        alpha[i] = al;
       }
     }
+    if constexpr (Predict && after_apart)
+      for (std::size_t i = first; i < n; ++i) after(i);
   }
 };
 

@@ -40,13 +40,20 @@ struct SymplecticEuler {
   template <bool R, class After = NoDiscHook>
   static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv, After&& after = {},
                       DiscRange r = {}) {
-    drift(p, dt, h_inv, after, r);
+    kick_drift(p, 0.0, dt, h_inv, after, r);  // (the drift alone)
   }
 
   template <bool R, class Before = NoDiscHook>
   static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {},
                       DiscRange r = {}) {
     kick(p, dt, before, r);
+  }
+
+  /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
+  template <bool R, class Before, class After>
+  static void correct_predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv,
+                              Before&& before, After&& after, DiscRange r = {}) {
+    kicks<true, true>(p, dt, 0.0, dt, h_inv, before, after, r);
   }
 };
 

@@ -46,6 +46,13 @@ struct VelocityVerlet {
                       DiscRange r = {}) {
     kick(p, 0.5 * dt, before, r);
   }
+
+  /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
+  template <bool R, class Before, class After>
+  static void correct_predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv,
+                              Before&& before, After&& after, DiscRange r = {}) {
+    kicks<true, true>(p, 0.5 * dt, 0.5 * dt, dt, h_inv, before, after, r);
+  }
 };
 
 static_assert(Stepper<VelocityVerlet>, "VelocityVerlet must satisfy gdem::Stepper");
