@@ -122,9 +122,10 @@ concept VectorisedLaw =
 /// dt (v_j - v_i) and dt w itself. Otherwise predict stores them in its own rotating data,
 /// `d.angular.dr` and `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper does not
 /// need them carries no such arrays. Also optional, `S::correct_predict(p, d, dt, h_inv, f, g,
-/// r)` (`FusesSteps`): correct(f) of one step and predict(g) of the next as one pass, the same
-/// result bit for bit; the driver calls it between the steps of a fixed cell, where nothing
-/// happens between the two (a deforming cell moves between them).
+/// r)` with `S::fuses_steps<rotating>` (`FusesSteps`): correct(f) of one step and predict(g)
+/// of the next as one pass, the same result bit for bit; the driver calls it between the
+/// steps of a fixed cell, where nothing happens between the two (a deforming cell moves between
+/// them), in the scenes for which the stepper says it pays.
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {
@@ -137,13 +138,13 @@ concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<
 };
 template <class S>
 concept Stepper = StepperFor<S, false> && StepperFor<S, true>;
-/// A stepper that runs one step's correct and the next step's predict as one pass.
-template <class S>
-concept FusesSteps = requires(Particles<true>& p, typename S::template Data<true>& d,
-                              Particles<false>& q, typename S::template Data<false>& e, double dt,
-                              const Mat2& h_inv) {
+/// A stepper that runs one step's correct and the next step's predict as one pass, and says
+/// that it pays in a scene that rotates or not (`S::fuses_steps<Rotating>`).
+template <class S, bool Rotating>
+concept FusesSteps = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
+                              double dt, const Mat2& h_inv) {
   S::correct_predict(p, d, dt, h_inv, NoDiscHook{}, NoDiscHook{}, DiscRange{});
-  S::correct_predict(q, e, dt, h_inv, NoDiscHook{}, NoDiscHook{}, DiscRange{});
+  requires S::template fuses_steps<Rotating>;
 };
 /// A stepper whose increments are dt times its velocities (see `S::increments_are_dt_velocity`).
 template <class S>

@@ -566,7 +566,7 @@ class Simulation {
   // Whether a step's correct and the next one's predict run as one pass (gdem::FusesSteps):
   // in a fixed cell nothing happens between them (a deforming cell moves there), and one pass
   // reads and writes each disc's values once instead of twice.
-  static constexpr bool fused_steps = !Cell::deforming && FusesSteps<Step>;
+  static constexpr bool fused_steps = !Cell::deforming && FusesSteps<Step, rotating>;
   // Discs per thread's block are multiples of this (no cache line of the discs' arrays, nor
   // of their records, is written by two threads).
   static constexpr std::size_t disc_align = 8;

@@ -119,7 +119,8 @@ struct DiscRange {
 ///   Open:   v += tau_open F/m,  w += tau_open T/I,  s += h^-1 dt v, then after(i)
 /// (Verlet's correct is a closing half kick, its predict an opening one; symplectic Euler
 /// closes with a whole kick and opens with a drift alone, tau_open = 0.) Both in one pass is
-/// what the driver runs between two steps in a fixed cell (gdem::FusesSteps): each disc's
+/// what the driver runs between two steps in a fixed cell where it pays (gdem::FusesSteps,
+/// the steppers' `fuses_steps`): each disc's
 /// arithmetic is that of the two passes, in the same order, so the result is the same bit for
 /// bit. The step's displacement and rotation are dt v and dt w of the velocities it leaves
 /// (the slip of the tangential springs: the contact kernel forms them, nothing stores them).

@@ -106,6 +106,11 @@ struct Gear3 {
     pass<true, false>(p, d, dt, h_inv, before, NoDiscHook{}, r);
   }
 
+  /// Whether correct_predict pays (gdem::FusesSteps): with AVX-512 (native Gear, A-0 packing,
+  /// 2026-12-20: frictional 1.03-1.06x the two passes, frictionless 1.01-1.05x); not with
+  /// Eigen's 2-vectors (portable: 0.96x, 0.97x).
+  template <bool R>
+  static constexpr bool fuses_steps = simd::transposes;
   /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
   template <bool R, class Before, class After>
   static void correct_predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,

@@ -5,6 +5,7 @@
 
 #include "gdem/concepts.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/core/simd.hpp"
 #include "gdem/integrate/stability.hpp"
 
 namespace gdem::integrate {
@@ -49,6 +50,10 @@ struct SymplecticEuler {
     kick(p, dt, before, r);
   }
 
+  /// Whether correct_predict pays (gdem::FusesSteps): as for velocity Verlet, whose passes
+  /// these are (velocity_verlet.hpp).
+  template <bool R>
+  static constexpr bool fuses_steps = simd::transposes&& R;
   /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
   template <bool R, class Before, class After>
   static void correct_predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv,

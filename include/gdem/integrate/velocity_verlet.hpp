@@ -5,6 +5,7 @@
 
 #include "gdem/concepts.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/core/simd.hpp"
 #include "gdem/integrate/stability.hpp"
 
 namespace gdem::integrate {
@@ -47,6 +48,11 @@ struct VelocityVerlet {
     kick(p, 0.5 * dt, before, r);
   }
 
+  /// Whether correct_predict pays (gdem::FusesSteps): in rotating scenes with AVX-512 (native
+  /// frictional Verlet, A-0 packing, 2026-12-20: 1.045-1.06x the two passes); not in the
+  /// passes that fuse the hooks (native frictionless 0.94-0.98x; portable 0.96-1.0x).
+  template <bool R>
+  static constexpr bool fuses_steps = simd::transposes&& R;
   /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
   template <bool R, class Before, class After>
   static void correct_predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv,
