@@ -107,25 +107,26 @@ concept VectorisedLaw =
 /// steps in flight at once, and in a team of threads (Simulation::set_threads) each thread
 /// passes over its own block.
 ///
-/// The hooks f (default `NoDiscHook`) let the driver fuse its own per-disc work into the
-/// stepper's passes (packing the kernel's records after predict, gathering each disc's contact
-/// forces in correct): one pass over the discs instead of two. (A stepper may call them in a
-/// pass of their own where its loops vectorise without them: Gear3 does, measured faster. The
-/// built-in steppers take them into their passes by value: held by reference in a pass that
-/// the compiler keeps as a function of its own, the force sums took about a third more of a
-/// Gear step in a perf profile, docs/performance.md.) The passes are plain loops over r, with
-/// no barrier: the driver places the barriers where it reads other discs. Rotations are
-/// integrated only when `p` is `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
-/// started with the jerk (Gear); `S::increments_are_dt_velocity` true where the step's
-/// displacement and rotation are exactly dr = dt v and dtheta = dt w of the velocities predict
-/// leaves (the kick-drift steppers): predict then stores neither, and the contact kernel forms
-/// dt (v_j - v_i) and dt w itself. Otherwise predict stores them in its own rotating data,
-/// `d.angular.dr` and `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper does not
-/// need them carries no such arrays. Also optional, `S::correct_predict(p, d, dt, h_inv, f, g,
-/// r)` with `S::fuses_steps<rotating>` (`FusesSteps`): correct(f) of one step and predict(g)
-/// of the next as one pass, the same result bit for bit; the driver calls it between the
-/// steps of a fixed cell, where nothing happens between the two (a deforming cell moves between
-/// them), in the scenes for which the stepper says it pays.
+/// The hooks f (default `NoDiscHook`) let the driver fuse its own per-disc work into the stepper's
+/// passes (packing the kernel's records after predict, gathering each disc's contact forces in
+/// correct): one pass over the discs instead of two. (A stepper may call them in a pass of their
+/// own where its loops vectorise without them: Gear3 does, measured faster. The built-in steppers'
+/// passes are inlined into the driver (`always_inline`): held by reference in a pass that the
+/// compiler keeps as a function of its own, a hook's pointers are re-read after every store (the
+/// force sums took about a third more of a Gear step, perf), and by value the record pack re-read
+/// what the frictionless pass had just stored (docs/performance.md).) The passes are plain loops
+/// over r, with no barrier: the driver places the barriers where it reads other discs. Rotations
+/// are integrated only when `p` is `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d,
+/// jerk, angular_jerk)` to be started with the jerk (Gear); `S::increments_are_dt_velocity` true
+/// where the step's displacement and rotation are exactly dr = dt v and dtheta = dt w of the
+/// velocities predict leaves (the kick-drift steppers): predict then stores neither, and the
+/// contact kernel forms dt (v_j - v_i) and dt w itself. Otherwise predict stores them in its own
+/// rotating data, `d.angular.dr` and `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper
+/// does not need them carries no such arrays. Also optional, `S::correct_predict(p, d, dt, h_inv,
+/// f, g, r)` with `S::fuses_steps<rotating>` (`FusesSteps`): correct(f) of one step and predict(g)
+/// of the next as one pass, the same result bit for bit; the driver calls it between the steps of a
+/// fixed cell, where nothing happens between the two (a deforming cell moves between them), in the
+/// scenes for which the stepper says it pays.
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {

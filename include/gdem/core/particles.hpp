@@ -133,8 +133,9 @@ struct DiscRange {
 /// one CPU, 2026-12-20): frictional Verlet 1.046 with both passes so; frictionless 0.945, the
 /// hooks' fused pass being worth more than the vectors in a pass this light (kept fused).
 template <bool Close, bool Open, bool R, class Before, class After>
-void kicks(Particles<R>& p, double tau_close, double tau_open, double dt, const Mat2& h_inv,
-           Before before, After after, DiscRange r) {
+[[gnu::always_inline]] inline void kicks(Particles<R>& p, double tau_close, double tau_open,
+                                         double dt, const Mat2& h_inv, Before&& before,
+                                         After&& after, DiscRange r) {
   [[maybe_unused]] const Mat2 m = h_inv * dt;
   const DiscArrays<R> d(p);
   const std::size_t first = r.begin, end = r.end_of(d.n);
@@ -185,14 +186,16 @@ void kicks(Particles<R>& p, double tau_close, double tau_open, double dt, const 
 
 /// The opening kick and drift alone (tau = 0: a drift alone).
 template <bool R, class After = NoDiscHook>
-void kick_drift(Particles<R>& p, double tau, double dt, const Mat2& h_inv, After&& after = {},
-                DiscRange r = {}) {
+[[gnu::always_inline]] inline void kick_drift(Particles<R>& p, double tau, double dt,
+                                              const Mat2& h_inv, After&& after = {},
+                                              DiscRange r = {}) {
   kicks<false, true>(p, 0.0, tau, dt, h_inv, NoDiscHook{}, after, r);
 }
 
 /// The closing kick alone.
 template <bool R, class Before = NoDiscHook>
-void kick(Particles<R>& p, double tau, Before&& before = {}, DiscRange r = {}) {
+[[gnu::always_inline]] inline void kick(Particles<R>& p, double tau, Before&& before = {},
+                                        DiscRange r = {}) {
   kicks<true, false>(p, tau, 0.0, 0.0, Mat2::Identity(), before, NoDiscHook{}, r);
 }
 

@@ -95,14 +95,16 @@ struct Gear3 {
   }
 
   template <bool R, class After = NoDiscHook>
-  static void predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv, After&& after = {},
-                      DiscRange r = {}) {
+  [[gnu::always_inline]] static inline void predict(Particles<R>& p, Data<R>& d, double dt,
+                                                    const Mat2& h_inv, After&& after = {},
+                                                    DiscRange r = {}) {
     pass<false, true>(p, d, dt, h_inv, NoDiscHook{}, after, r);
   }
 
   template <bool R, class Before = NoDiscHook>
-  static void correct(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
-                      Before&& before = {}, DiscRange r = {}) {
+  [[gnu::always_inline]] static inline void correct(Particles<R>& p, Data<R>& d, double dt,
+                                                    const Mat2& h_inv, Before&& before = {},
+                                                    DiscRange r = {}) {
     pass<true, false>(p, d, dt, h_inv, before, NoDiscHook{}, r);
   }
 
@@ -113,8 +115,9 @@ struct Gear3 {
   static constexpr bool fuses_steps = simd::transposes;
   /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
   template <bool R, class Before, class After>
-  static void correct_predict(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv,
-                              Before&& before, After&& after, DiscRange r = {}) {
+  [[gnu::always_inline]] static inline void correct_predict(Particles<R>& p, Data<R>& d, double dt,
+                                                            const Mat2& h_inv, Before&& before,
+                                                            After&& after, DiscRange r = {}) {
     pass<true, true>(p, d, dt, h_inv, before, after, r);
   }
 
@@ -129,8 +132,9 @@ struct Gear3 {
   /// Gear step), `after` too where the linear loop is vectorised or the scene rotates (fused
   /// into the angular loop it cost ~2-4 %: same-run A/Bs, native build).
   template <bool Correct, bool Predict, bool R, class Before, class After>
-  static void pass(Particles<R>& p, Data<R>& d, double dt, const Mat2& h_inv, Before before,
-                   After after, DiscRange r) {
+  [[gnu::always_inline]] static inline void pass(Particles<R>& p, Data<R>& d, double dt,
+                                                 const Mat2& h_inv, Before&& before, After&& after,
+                                                 DiscRange r) {
     // With D unscaled: r += c0 D, v += (c1 / dt) D, a += (2 c2 / dt^2) D, b += (6 c3 / dt^3) D.
     const double kr = c0 * 0.5 * dt * dt, kv = c1 * 0.5 * dt, kb = 3.0 * c3 / dt;
     const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;

@@ -39,14 +39,16 @@ struct SymplecticEuler {
   static void initialise(Particles<R>&, Data<R>&, double) {}
 
   template <bool R, class After = NoDiscHook>
-  static void predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv, After&& after = {},
-                      DiscRange r = {}) {
+  [[gnu::always_inline]] static inline void predict(Particles<R>& p, Data<R>&, double dt,
+                                                    const Mat2& h_inv, After&& after = {},
+                                                    DiscRange r = {}) {
     kick_drift(p, 0.0, dt, h_inv, after, r);  // (the drift alone)
   }
 
   template <bool R, class Before = NoDiscHook>
-  static void correct(Particles<R>& p, Data<R>&, double dt, const Mat2&, Before&& before = {},
-                      DiscRange r = {}) {
+  [[gnu::always_inline]] static inline void correct(Particles<R>& p, Data<R>&, double dt,
+                                                    const Mat2&, Before&& before = {},
+                                                    DiscRange r = {}) {
     kick(p, dt, before, r);
   }
 
@@ -56,8 +58,9 @@ struct SymplecticEuler {
   static constexpr bool fuses_steps = simd::transposes&& R;
   /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
   template <bool R, class Before, class After>
-  static void correct_predict(Particles<R>& p, Data<R>&, double dt, const Mat2& h_inv,
-                              Before&& before, After&& after, DiscRange r = {}) {
+  [[gnu::always_inline]] static inline void correct_predict(Particles<R>& p, Data<R>&, double dt,
+                                                            const Mat2& h_inv, Before&& before,
+                                                            After&& after, DiscRange r = {}) {
     kicks<true, true>(p, dt, 0.0, dt, h_inv, before, after, r);
   }
 };
