@@ -109,7 +109,7 @@ struct Gear3 {
   }
 
   /// Whether correct_predict pays (gdem::FusesSteps): with AVX-512 (native Gear, A-0 packing,
-  /// 2026-12-20: frictional 1.03-1.06x the two passes, frictionless 1.01-1.05x); not with
+  /// 2026-12-20: frictional 0.99-1.06x the two passes, frictionless 1.01-1.05x); not with
   /// Eigen's 2-vectors (portable: 0.96x, 0.97x).
   template <bool R>
   static constexpr bool fuses_steps = simd::transposes;
