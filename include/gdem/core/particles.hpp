@@ -120,12 +120,11 @@ struct DiscRange {
 /// (Verlet's correct is a closing half kick, its predict an opening one; symplectic Euler
 /// closes with a whole kick and opens with a drift alone, tau_open = 0.) Both in one pass is
 /// what the driver runs between two steps in a fixed cell where it pays (gdem::FusesSteps,
-/// the steppers' `fuses_steps`): each disc's
-/// arithmetic is that of the two passes, in the same order, so the result is the same bit for
-/// bit. The step's displacement and rotation are dt v and dt w of the velocities it leaves
-/// (the slip of the tangential springs: the contact kernel forms them, nothing stores them).
-/// `before(i)` and `after(i)` are the driver's per-disc work; no closing barrier. Discs `r`
-/// only.
+/// the steppers' `fuses_steps`): each disc's arithmetic is that of the two passes, in the
+/// same order, so the result is the same bit for bit. The step's displacement and rotation are dt v
+/// and dt w of the velocities it leaves (the slip of the tangential springs: the contact kernel
+/// forms them, nothing stores them). `before(i)` and `after(i)` are the driver's per-disc work; no
+/// closing barrier. Discs `r` only.
 ///
 /// With AVX-512, in a rotating scene, the linear part takes four discs to a vector
 /// (simd::Pairs4), the spins and each hook a pass of their own; otherwise one pass, the hooks
