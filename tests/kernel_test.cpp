@@ -440,10 +440,32 @@ void verlet_passes_match_the_scheme() {
   if constexpr (R) BOOST_TEST((parts.angular.omega == p.angular.omega));
 }
 
+// Which hook a pass called for which disc, in order, and the velocity each disc showed
+// `corrected` (one disc at a time, or four in a vector: simd::Pairs4).
+struct HookLog {
+  std::vector<std::pair<char, std::size_t>> calls;
+  std::vector<Vec2> seen;
+};
+struct LoggingHook {
+  HookLog* log;
+  char kind;
+  void operator()(std::size_t i) const { log->calls.emplace_back(kind, i); }
+  void operator()(std::size_t i, const Vec2& v) const {
+    log->calls.emplace_back(kind, i);
+    log->seen[i] = v;
+  }
+  template <class Group>
+  void operator()(std::size_t i, const Group& g, const simd::Doubles& v) const {
+    for (std::size_t l = 0; l < g.size(); ++l) (*this)(i + l, Vec2(v[2 * l], v[2 * l + 1]));
+  }
+};
+
 // A step's correct and the next one's predict as one pass (gdem::FusesSteps, what the driver
-// runs between the steps of a fixed cell), over the whole range and over ranges cut inside
-// groups of four, against the two passes: the same bit for bit, every field. The two steps
-// see the same made-up forces (what is compared is the passes' arithmetic, not the physics).
+// runs between steps), over the whole range and over ranges cut inside groups of four,
+// against the two passes: the same bit for bit, every field. The two steps see the same
+// made-up forces (what is compared is the passes' arithmetic, not the physics). The hooks:
+// each disc of a range gets before, corrected (shown the velocity correct leaves) and after,
+// once each and in that order.
 template <class Step, bool R>
 void fused_passes_match_the_passes(const char* name) {
   constexpr std::size_t n = 23;
@@ -459,6 +481,7 @@ void fused_passes_match_the_passes(const char* name) {
   const auto d0 = d;
   Step::predict(p, d, dt, h_inv);
   Step::correct(p, d, dt, h_inv);
+  const std::vector<Vec2> corrected = p.v;
   Step::predict(p, d, dt, h_inv);
   Step::correct(p, d, dt, h_inv);
   const auto same = [&](const Particles<R>& q,
@@ -475,19 +498,61 @@ void fused_passes_match_the_passes(const char* name) {
   };
   const std::vector<std::vector<std::size_t>> splits = {{0, n}, {0, 3, 4, 9, 14, 21, n}};
   for (const auto& cuts : splits) {
+    const std::string what =
+        std::string(name) + (R ? ", rotating, " : ", ") + std::to_string(cuts.size() - 1);
     Particles<R> q = p0;
     auto e = d0;
+    HookLog log{{}, std::vector<Vec2>(n, Vec2::Constant(std::nan("")))};
     Step::predict(q, e, dt, h_inv);
-    for (std::size_t c = 0; c + 1 < cuts.size(); ++c)
-      Step::correct_predict(q, e, dt, h_inv, NoDiscHook{}, NoDiscHook{},
-                            DiscRange{cuts[c], cuts[c + 1]});
+    bool ordered = true;
+    for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
+      log.calls.clear();
+      Step::correct_predict(q, e, dt, h_inv, LoggingHook{&log, 'b'}, LoggingHook{&log, 'c'},
+                            LoggingHook{&log, 'a'}, DiscRange{cuts[c], cuts[c + 1]});
+      // each disc of the range: b, c, a once each, in that order; nothing else
+      std::vector<std::string> order(n);
+      for (const auto& [kind, i] : log.calls) order.at(i) += kind;
+      for (std::size_t i = 0; i < n; ++i) {
+        const bool inside = i >= cuts[c] && i < cuts[c + 1];
+        ordered = ordered && order[i] == (inside ? "bca" : "");
+      }
+    }
     Step::correct(q, e, dt, h_inv);
-    BOOST_TEST(same(q, e), name << (R ? ", rotating, " : ", ") << cuts.size() - 1 << " ranges");
+    BOOST_TEST(same(q, e), what << " ranges");
+    BOOST_TEST(ordered, what << " ranges: hooks in order");
+    BOOST_TEST((log.seen == corrected), what << " ranges: corrected velocities");
   }
   BOOST_TEST(!same(p0, d0), name);  // (not vacuous: the two steps changed the state)
+  BOOST_TEST((corrected != p0.v && corrected != p.v), name);
 }
 
 }  // namespace
+
+// The kinetic stress sum_i m_i v_i (x) v_i (core/kinetic_stress.hpp) against the plain sum
+// (rounding only), and the same bits whoever forms it: a team's blocks of whole chunks in any
+// order, the discs one at a time or four to a vector (the two forms a pass shows them in).
+BOOST_AUTO_TEST_CASE(kinetic_stress_is_the_same_sum_whoever_forms_it) {
+  constexpr std::size_t n = 150;  // three chunks, the last one partial
+  Particles<false> p;
+  integrate::Gear3::Data<false> unused;
+  made_up_discs(p, unused, n);
+  Mat2 plain = Mat2::Zero();
+  for (std::size_t i = 0; i < n; ++i) plain += p.mass[i] * p.v[i] * p.v[i].transpose();
+  const Mat2 k = KineticStress::of(p);
+  BOOST_TEST((k - plain).norm() <= 1e-14 * plain.norm());
+  BOOST_TEST(plain.norm() > 1.0);
+  BOOST_TEST(KineticStress::chunks(n) == 3u);
+  KineticStress::Sums blocks(3), discs(3);
+  KineticStress::add(p, DiscRange{128, n}, blocks.data() + 2, 2);  // (the last block first)
+  KineticStress::add(p, DiscRange{0, 128}, blocks.data());
+  BOOST_TEST((KineticStress::total(blocks.data(), 3) == k));
+  KineticStress::Adder one_at_a_time(p.mass.data(), discs.data());
+  for (std::size_t i = 0; i < n; ++i) one_at_a_time(i, p.v[i]);
+  one_at_a_time.finish();
+  BOOST_TEST((KineticStress::total(discs.data(), 3) == k));
+  p.v[140].x() += 1.0;  // (a disc of the partial chunk counts)
+  BOOST_TEST((KineticStress::of(p) != k));
+}
 
 BOOST_AUTO_TEST_CASE(fused_steppers_passes_are_their_two_passes_bit_for_bit) {
   fused_passes_match_the_passes<integrate::Gear3, true>("Gear3");

@@ -123,10 +123,13 @@ concept VectorisedLaw =
 /// contact kernel forms dt (v_j - v_i) and dt w itself. Otherwise predict stores them in its own
 /// rotating data, `d.angular.dr` and `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper
 /// does not need them carries no such arrays. Also optional, `S::correct_predict(p, d, dt, h_inv,
-/// f, g, r)` with `S::fuses_steps<rotating>` (`FusesSteps`): correct(f) of one step and predict(g)
-/// of the next as one pass, the same result bit for bit; the driver calls it between the steps of a
-/// fixed cell, where nothing happens between the two (a deforming cell moves between them), in the
-/// scenes for which the stepper says it pays.
+/// f, c, g, r)` with `S::fuses_steps<rotating>` (`FusesSteps`): correct(f) of one step and
+/// predict(g) of the next as one pass, the same result bit for bit, calling c with each disc's
+/// corrected velocity in between: `c(i, v)` (a Vec2), or `c(i, group, v)` for the discs of a
+/// simd::Pairs4 group whose 2-vectors v holds. The driver calls it between steps, in the scenes
+/// for which the stepper says it pays: a deforming cell's team sums the kinetic stress that the
+/// cell's correct needs in c (core/kinetic_stress.hpp); the cell moves after the pass, since
+/// predict's h^-1 is the one correct used (only the cell's rates change in its correct).
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {
@@ -144,7 +147,7 @@ concept Stepper = StepperFor<S, false> && StepperFor<S, true>;
 template <class S, bool Rotating>
 concept FusesSteps = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {
-  S::correct_predict(p, d, dt, h_inv, NoDiscHook{}, NoDiscHook{}, DiscRange{});
+  S::correct_predict(p, d, dt, h_inv, NoDiscHook{}, NoDiscHook{}, NoDiscHook{}, DiscRange{});
   requires S::template fuses_steps<Rotating>;
 };
 /// A stepper whose increments are dt times its velocities (see `S::increments_are_dt_velocity`).
@@ -169,6 +172,11 @@ concept StoresIncrements = requires(typename S::template Data<true>& d) {
 /// |                         | lattice (a2 -= k a1, Lees-Edwards remap): the driver then    |
 /// |                         | maps s_x += k s_y                                            |
 /// | `c.correct(sigma, dt)`  | stress-controlled components respond to the internal stress |
+/// |                         | (their rates: h and h^-1 change only in predict)             |
+///
+/// The driver runs a step's correct of the discs and the next step's predict as one pass
+/// (FusesSteps) before the cell's correct, so the discs' predict reads the h^-1 that the
+/// cell's correct would have left: a cell whose correct moves h breaks that.
 template <class C>
 concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt) {
   { C::deforming } -> std::convertible_to<bool>;

@@ -19,6 +19,7 @@
 #include "gdem/concepts.hpp"
 #include "gdem/core/blow_up.hpp"
 #include "gdem/core/contact_kinematics.hpp"
+#include "gdem/core/kinetic_stress.hpp"
 #include "gdem/core/minimum_image.hpp"
 #include "gdem/core/pair_list.hpp"
 #include "gdem/core/parallel.hpp"
@@ -133,36 +134,9 @@ class Simulation {
 
   /// Stress tensor sigma = (1/A) [sum_c f_c (x) l_c + sum_i m_i v~_i (x) v~_i], compression
   /// positive: f_c the force on j from i, l_c = r_j - r_i. The contact sum is accumulated
-  /// while the forces are computed (at the positions the forces saw).
-  Mat2 stress() const {
-    // The kinetic part in `lanes` partial sums per component (disc i in lane i % lanes), added
-    // in lane order at the end: the shear's cell evaluates this every step, and one running
-    // sum per component is a chain of N dependent additions (a Mat2 sum per disc stalls on
-    // store forwarding). The same sums in the same order for any thread count.
-    constexpr std::size_t lanes = 8;
-    double xx[lanes] = {}, xy[lanes] = {}, yy[lanes] = {};
-    const double* const m = p_.mass.data();
-    const double* const v = reinterpret_cast<const double*>(p_.v.data());  // (x0 y0 x1 ...)
-    const std::size_t n = p_.size(), whole = n / lanes * lanes;
-    const auto add = [&](std::size_t i, std::size_t l) {
-      const double vx = v[2 * i], vy = v[2 * i + 1], mx = m[i] * vx, my = m[i] * vy;
-      xx[l] += mx * vx;
-      xy[l] += mx * vy;
-      yy[l] += my * vy;
-    };
-    for (std::size_t i = 0; i < whole; i += lanes)
-      for (std::size_t l = 0; l < lanes; ++l) add(i + l, l);
-    for (std::size_t i = whole; i < n; ++i) add(i, i - whole);
-    double kxx = 0.0, kxy = 0.0, kyy = 0.0;
-    for (std::size_t l = 0; l < lanes; ++l) {
-      kxx += xx[l];
-      kxy += xy[l];
-      kyy += yy[l];
-    }
-    Mat2 kin;
-    kin << kxx, kxy, kxy, kyy;  // (m v (x) v is symmetric)
-    return (contact_virial_ + kin) / cell_.area();
-  }
+  /// while the forces are computed (at the positions the forces saw); the kinetic sum is
+  /// KineticStress's, the same bits as a deforming cell's team forms for the cell's correct.
+  Mat2 stress() const { return (contact_virial_ + KineticStress::of(p_)) / cell_.area(); }
   /// The contact part alone, sum_c f_c (x) l_c / A.
   Mat2 contact_stress() const { return contact_virial_ / cell_.area(); }
 
@@ -534,18 +508,27 @@ class Simulation {
       predicted = false;
       if constexpr (fused_steps)
         if (k + 1 < n) {  // (the next step's predict with this one's correct)
-          Step::correct_predict(p_, step_data_, dt_, cell_.h_inv(), force_gather(), record_pack(),
-                                discs);
+          auto corrected = kinetic_adder();
+          Step::correct_predict(p_, step_data_, dt_, cell_.h_inv(), force_gather(), corrected,
+                                record_pack(), discs);
+          if constexpr (Cell::deforming) corrected.finish();
           predicted = true;
         }
-      if (!predicted) Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather(), discs);
+      if (!predicted) {
+        Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather(), discs);
+        if constexpr (Cell::deforming)
+          KineticStress::add(p_, discs, kinetic_.data() + discs.begin / KineticStress::chunk,
+                             discs.begin / KineticStress::chunk);
+      }
       busy = team_clock() - t0;
       if constexpr (Cell::deforming) {
         GDEM_PRAGMA(omp barrier)
         GDEM_PRAGMA(omp single)
         try {
           finish_forces(team);
-          cell_.correct(stress(), dt_);
+          cell_.correct((contact_virial_ + KineticStress::total(kinetic_.data(), kinetic_.size())) /
+                            cell_.area(),
+                        dt_);
           time_ += dt_;
           ++steps_;
         } catch (...) {
@@ -564,12 +547,24 @@ class Simulation {
     }
   }
   // Whether a step's correct and the next one's predict run as one pass (gdem::FusesSteps):
-  // in a fixed cell nothing happens between them (a deforming cell moves there), and one pass
-  // reads and writes each disc's values once instead of twice.
-  static constexpr bool fused_steps = !Cell::deforming && FusesSteps<Step, rotating>;
+  // one pass reads and writes each disc's values once instead of twice. A deforming cell's
+  // correct then follows the pass, its predict as before the next step's rebuild test: the
+  // discs' predict reads only h^-1, which the cell's correct leaves as it was (it moves only
+  // the rates, gdem::PeriodicCell), and the cell's correct reads the kinetic stress of the
+  // corrected velocities, which the pass sums (kinetic_adder).
+  static constexpr bool fused_steps = FusesSteps<Step, rotating>;
+  // The hook that sees the corrected velocities in the fused pass: a deforming cell's team
+  // sums the kinetic stress there (each thread its own chunks).
+  auto kinetic_adder() {
+    if constexpr (Cell::deforming)
+      return KineticStress::Adder(p_.mass.data(), kinetic_.data());
+    else
+      return NoDiscHook{};
+  }
   // Discs per thread's block are multiples of this (no cache line of the discs' arrays, nor
-  // of their records, is written by two threads).
-  static constexpr std::size_t disc_align = 8;
+  // of their records, is written by two threads; a deforming cell's team sums the kinetic
+  // stress in whole chunks).
+  static constexpr std::size_t disc_align = Cell::deforming ? KineticStress::chunk : 8;
   // The rebuild test of a team's step, each thread's own discs where the search tests blocks
   // (they are the discs it has just moved), every disc otherwise.
   bool needs_rebuild_in_team(DiscRange discs) const {
@@ -705,6 +700,7 @@ class Simulation {
   // kernel call resets its own.
   void prepare_team() {
     if (sums_.size() < std::size_t(threads_)) sums_.resize(std::size_t(threads_));
+    if constexpr (Cell::deforming) kinetic_.resize(KineticStress::chunks(p_.size()));
     if (disc_split_.team() != std::size_t(threads_)) {
       disc_split_.reset(std::size_t(threads_));
       entry_split_.reset(std::size_t(threads_));
@@ -1444,6 +1440,8 @@ class Simulation {
   std::conditional_t<rotating, std::vector<double>, detail::NoStorage> pair_ft_;
   PairGather gather_;
   std::vector<std::array<double, 4>> chunk_virial_;  ///< each chunk's virial, xx xy yx yy
+  /// a deforming cell's: each chunk's kinetic stress (KineticStress), summed by its team
+  std::conditional_t<Cell::deforming, KineticStress::Sums, detail::NoStorage> kinetic_;
   Mat2 contact_virial_ = Mat2::Zero();
   DeepestContact deepest_;
   double dt_;

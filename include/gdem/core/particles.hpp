@@ -101,9 +101,11 @@ struct DiscArrays {
   std::size_t n;
 };
 
-/// The no-op per-disc hook of the steppers' passes (see `gdem::Stepper`).
+/// The no-op per-disc hook of the steppers' passes (see `gdem::Stepper`): takes a disc's index,
+/// and whatever values a hook is offered with it.
 struct NoDiscHook {
-  void operator()(std::size_t) const {}
+  template <class... Values>
+  void operator()(std::size_t, const Values&...) const {}
 };
 
 /// The discs [begin, end) a stepper's pass covers: all of them unless the driver sweeps the
@@ -115,26 +117,27 @@ struct DiscRange {
 
 /// The passes of the kick-drift steppers: one step's closing kick and the next step's kick
 /// and drift, either or both in one pass over the discs:
-///   Close:  before(i), then v += tau_close F/m,  w += tau_close T/I
+///   Close:  before(i), then v += tau_close F/m,  w += tau_close T/I, corrected(i, v)
 ///   Open:   v += tau_open F/m,  w += tau_open T/I,  s += h^-1 dt v, then after(i)
 /// (Verlet's correct is a closing half kick, its predict an opening one; symplectic Euler
 /// closes with a whole kick and opens with a drift alone, tau_open = 0.) Both in one pass is
-/// what the driver runs between two steps in a fixed cell where it pays (gdem::FusesSteps,
-/// the steppers' `fuses_steps`): each disc's arithmetic is that of the two passes, in the
-/// same order, so the result is the same bit for bit. The step's displacement and rotation are dt v
-/// and dt w of the velocities it leaves (the slip of the tangential springs: the contact kernel
-/// forms them, nothing stores them). `before(i)` and `after(i)` are the driver's per-disc work; no
-/// closing barrier. Discs `r` only.
+/// what the driver runs between two steps where it pays (gdem::FusesSteps, the steppers'
+/// `fuses_steps`): each disc's arithmetic is that of the two passes, in the same order, so the
+/// result is the same bit for bit. The step's displacement and rotation are dt v and dt w of
+/// the velocities it leaves (the slip of the tangential springs: the contact kernel forms
+/// them, nothing stores them). `before`, `corrected` and `after` are the driver's per-disc
+/// work (corrected sees the velocity the step ends with, four discs at a time where they are
+/// in a vector: `corrected(i, group, v)`); no closing barrier. Discs `r` only.
 ///
 /// With AVX-512, in a rotating scene, the linear part takes four discs to a vector
 /// (simd::Pairs4), the spins and each hook a pass of their own; otherwise one pass, the hooks
 /// fused, each disc's 2-vectors one SSE register. Measured on the A-0 packing (native build,
 /// one CPU, 2026-12-20): frictional Verlet 1.046 with both passes so; frictionless 0.945, the
 /// hooks' fused pass being worth more than the vectors in a pass this light (kept fused).
-template <bool Close, bool Open, bool R, class Before, class After>
+template <bool Close, bool Open, bool R, class Before, class Corrected, class After>
 [[gnu::always_inline]] inline void kicks(Particles<R>& p, double tau_close, double tau_open,
                                          double dt, const Mat2& h_inv, Before&& before,
-                                         After&& after, DiscRange r) {
+                                         Corrected&& corrected, After&& after, DiscRange r) {
   [[maybe_unused]] const Mat2 m = h_inv * dt;
   const DiscArrays<R> d(p);
   const std::size_t first = r.begin, end = r.end_of(d.n);
@@ -149,8 +152,11 @@ template <bool Close, bool Open, bool R, class Before, class After>
       const std::size_t k = 2 * i;
       const simd::Doubles fk = g.load(fd + k), im = g.spread(d.inv_mass + i);
       simd::Doubles vk = g.load(vd + k);
-      if constexpr (Close) vk = vk + (tau_close * im) * fk;
-      if constexpr (Open) vk = vk + (tau_open * im) * fk;
+      if constexpr (Close) {
+        vk = simd::fma(tau_close * im, fk, vk);
+        corrected(i, g, vk);
+      }
+      if constexpr (Open) vk = simd::fma(tau_open * im, fk, vk);
       g.store(vd + k, vk);
       if constexpr (Open) g.store(sd + k, g.load(sd + k) + pm * vk);
     }
@@ -167,7 +173,10 @@ template <bool Close, bool Open, bool R, class Before, class After>
     for (std::size_t i = first; i < end; ++i) {
       if constexpr (Close) before(i);
       Vec2 v = d.v[i];
-      if constexpr (Close) v = v + (tau_close * d.inv_mass[i]) * d.f[i];
+      if constexpr (Close) {
+        v = v + (tau_close * d.inv_mass[i]) * d.f[i];
+        corrected(i, v);
+      }
       if constexpr (Open) v = v + (tau_open * d.inv_mass[i]) * d.f[i];
       d.v[i] = v;
       if constexpr (Open) d.s[i] += m * v;
@@ -188,14 +197,14 @@ template <bool R, class After = NoDiscHook>
 [[gnu::always_inline]] inline void kick_drift(Particles<R>& p, double tau, double dt,
                                               const Mat2& h_inv, After&& after = {},
                                               DiscRange r = {}) {
-  kicks<false, true>(p, 0.0, tau, dt, h_inv, NoDiscHook{}, after, r);
+  kicks<false, true>(p, 0.0, tau, dt, h_inv, NoDiscHook{}, NoDiscHook{}, after, r);
 }
 
 /// The closing kick alone.
 template <bool R, class Before = NoDiscHook>
 [[gnu::always_inline]] inline void kick(Particles<R>& p, double tau, Before&& before = {},
                                         DiscRange r = {}) {
-  kicks<true, false>(p, tau, 0.0, 0.0, Mat2::Identity(), before, NoDiscHook{}, r);
+  kicks<true, false>(p, tau, 0.0, 0.0, Mat2::Identity(), before, NoDiscHook{}, NoDiscHook{}, r);
 }
 
 }  // namespace gdem

@@ -212,6 +212,13 @@ inline void store_record(const double* a, const double* b, double c0, double c1,
   _mm512_store_pd(out, _mm512_mask_insertf64x4(low, 0xff, low, hi, 1));
 }
 
+/// a * b + c rounded once, whatever the compiler would contract: a pass whose two updates
+/// multiply the same product (velocity Verlet's two half kicks in one pass) gets it computed
+/// once, and where a hook splits the loop's body one add was contracted and the other not,
+/// one ulp off the two passes apart (native build, GCC 12).
+inline Doubles fma(const Doubles& a, const Doubles& b, const Doubles& c) {
+  return Doubles(_mm512_fmadd_pd(__m512d(a), __m512d(b), __m512d(c)));
+}
 /// The discs' 2-vectors (x0 y0 x1 y1 ...) four discs to a vector, for the steppers' passes:
 /// Eigen's 2-vectors keep a loop to one disc per 128-bit operation. A whole group is loaded
 /// and stored plainly, a range's tail with masks (masked stores for every group made native
@@ -238,6 +245,13 @@ struct Pairs4 {
     return Doubles(_mm512_maskz_permutexvar_pd(pairs, _mm512_set_epi64(3, 3, 2, 2, 1, 1, 0, 0),
                                                _mm512_maskz_loadu_pd(singles, p)));
   }
+  /// Each disc's pair swapped: y0 x0 y1 x1 ...
+  static Doubles swapped(const Doubles& x) {
+    const __m512d v(x);
+    return Doubles(_mm512_mask_permute_pd(v, 0xff, v, 0x55));
+  }
+  /// How many discs the group holds (1 to 4).
+  std::size_t size() const { return std::size_t(__builtin_popcount(singles)); }
 };
 /// A 2x2 matrix applied to four discs' 2-vectors at once: its diagonal and its
 /// anti-diagonal, lane by lane, the second against each pair swapped.
@@ -249,10 +263,7 @@ struct PairMatrix {
       cross[l] = m01, cross[l + 1] = m10;
     }
   }
-  Doubles operator*(const Doubles& x) const {
-    const __m512d v(x);
-    return diagonal * x + cross * Doubles(_mm512_mask_permute_pd(v, 0xff, v, 0x55));
-  }
+  Doubles operator*(const Doubles& x) const { return diagonal * x + cross * Pairs4::swapped(x); }
 };
 #else
 inline constexpr bool transposes = false;
@@ -283,7 +294,10 @@ struct Pairs4 {
   void store(A&&...) const;
   template <class... A>
   Doubles spread(A&&...) const;
+  static Doubles swapped(const Doubles&);
+  std::size_t size() const;
 };
+Doubles fma(const Doubles&, const Doubles&, const Doubles&);
 struct PairMatrix {
   template <class... A>
   PairMatrix(A&&...);

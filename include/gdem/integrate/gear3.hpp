@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "gdem/concepts.hpp"
@@ -98,14 +99,14 @@ struct Gear3 {
   [[gnu::always_inline]] static inline void predict(Particles<R>& p, Data<R>& d, double dt,
                                                     const Mat2& h_inv, After&& after = {},
                                                     DiscRange r = {}) {
-    pass<false, true>(p, d, dt, h_inv, NoDiscHook{}, after, r);
+    pass<false, true>(p, d, dt, h_inv, NoDiscHook{}, NoDiscHook{}, after, r);
   }
 
   template <bool R, class Before = NoDiscHook>
   [[gnu::always_inline]] static inline void correct(Particles<R>& p, Data<R>& d, double dt,
                                                     const Mat2& h_inv, Before&& before = {},
                                                     DiscRange r = {}) {
-    pass<true, false>(p, d, dt, h_inv, before, NoDiscHook{}, r);
+    pass<true, false>(p, d, dt, h_inv, before, NoDiscHook{}, NoDiscHook{}, r);
   }
 
   /// Whether correct_predict pays (gdem::FusesSteps): with AVX-512 (native Gear, A-0 packing,
@@ -113,42 +114,45 @@ struct Gear3 {
   /// Eigen's 2-vectors (portable: 0.96x, 0.97x).
   template <bool R>
   static constexpr bool fuses_steps = simd::transposes;
-  /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
-  template <bool R, class Before, class After>
+  /// This step's correct and the next step's predict as one pass.
+  template <bool R, class Before, class Corrected, class After>
   [[gnu::always_inline]] static inline void correct_predict(Particles<R>& p, Data<R>& d, double dt,
                                                             const Mat2& h_inv, Before&& before,
-                                                            After&& after, DiscRange r = {}) {
-    pass<true, true>(p, d, dt, h_inv, before, after, r);
+                                                            Corrected&& corrected, After&& after,
+                                                            DiscRange r = {}) {
+    pass<true, true>(p, d, dt, h_inv, before, corrected, after, r);
   }
 
  private:
   /// The corrector (Correct: `before(i)` first, then each disc's D = (F/m - a_pred) dt^2/2
-  /// applied to its four values), the predictor (Predict: each disc's Taylor step, then
-  /// `after(i)`), or both, the corrector first: each disc's arithmetic is that of the two
-  /// passes in turn, so the result is the same bit for bit. With AVX-512 the linear values
-  /// go four discs to a vector (simd::Pairs4: native frictional Gear 1.06-1.11x its build
-  /// with Eigen's 2-vectors, docs/performance.md); the angular ones in a loop of their own.
-  /// `before` runs as a pass of its own (fused into the corrector's loop it cost ~10 % of a
-  /// Gear step), `after` too where the linear loop is vectorised or the scene rotates (fused
-  /// into the angular loop it cost ~2-4 %: same-run A/Bs, native build).
-  template <bool Correct, bool Predict, bool R, class Before, class After>
+  /// applied to its four values, the corrected velocity shown to `corrected`), the predictor
+  /// (Predict: each disc's Taylor step, then `after(i)`), or both, the corrector first: each disc's
+  /// arithmetic is that of the two passes in turn, so the result is the same bit for bit. With
+  /// AVX-512 the linear values go four discs to a vector (simd::Pairs4: native frictional
+  /// Gear 1.06-1.11x its build with Eigen's 2-vectors, docs/performance.md); the angular ones in a
+  /// loop of their own. `before` runs as a pass of its own (fused into the corrector's loop it cost
+  /// ~10 % of a Gear step), `after` too where the linear loop is vectorised or the scene rotates
+  /// (fused into the angular loop it cost ~2-4 %: same-run A/Bs, native build).
+  template <bool Correct, bool Predict, bool R, class Before, class Corrected, class After>
   [[gnu::always_inline]] static inline void pass(Particles<R>& p, Data<R>& d, double dt,
-                                                 const Mat2& h_inv, Before&& before, After&& after,
+                                                 const Mat2& h_inv, Before&& before,
+                                                 Corrected&& corrected, After&& after,
                                                  DiscRange r) {
     // With D unscaled: r += c0 D, v += (c1 / dt) D, a += (2 c2 / dt^2) D, b += (6 c3 / dt^3) D.
     const double kr = c0 * 0.5 * dt * dt, kv = c1 * 0.5 * dt, kb = 3.0 * c3 / dt;
     const double h2 = 0.5 * dt * dt, h3 = dt * dt * dt / 6.0;
     const Mat2 mr = kr * h_inv;
-    // One disc's (or one group's) values: the corrector's D from the acceleration F/m, then
-    // the predictor's step and its increment dr.
+    // One disc's (or one group's) values: the corrector's D from the acceleration F/m (the
+    // corrected velocity shown to `seen`), then the predictor's step and its increment dr.
     const auto advance = [&]<class X, class M>(X& s, X& v, X& a, X& b, const X& accel, const M& ms,
-                                               const M& l, X& dr) {
+                                               const M& l, X& dr, auto&& seen) {
       if constexpr (Correct) {
         const X da = accel - a;
         s = s + ms * da;
         v = v + kv * da;
         a = a + c2 * da;
         b = b + kb * da;
+        seen(std::as_const(v));
       }
       if constexpr (Predict) {
         dr = dt * v + h2 * a + h3 * b;
@@ -182,7 +186,8 @@ struct Gear3 {
         simd::Doubles sk = g.load(sd + k), vk = g.load(vd + k), ak = g.load(ad + k),
                       bk = g.load(bd + k), accel, dr;
         if constexpr (Correct) accel = g.spread(inv_mass + i) * g.load(fd + k);
-        advance(sk, vk, ak, bk, accel, ms, l, dr);
+        advance(sk, vk, ak, bk, accel, ms, l, dr,
+                [&](const simd::Doubles& u) { corrected(i, g, u); });
         g.store(sd + k, sk);
         g.store(vd + k, vk);
         g.store(ad + k, ak);
@@ -193,7 +198,8 @@ struct Gear3 {
       for (std::size_t i = first; i < n; ++i) {
         Vec2 accel = Vec2::Zero(), dr;
         if constexpr (Correct) accel = inv_mass[i] * f[i];
-        advance(s[i], v[i], a[i], b[i], accel, mr, h_inv, dr);
+        advance(s[i], v[i], a[i], b[i], accel, mr, h_inv, dr,
+                [&](const Vec2& u) { corrected(i, u); });
         if constexpr (R && Predict) increment[i] = dr;
         if constexpr (Predict && !after_apart) after(i);
       }

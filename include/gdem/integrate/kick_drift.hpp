@@ -41,12 +41,14 @@ struct KickDriftPasses {
   /// with the hooks then taken by value).
   template <bool R>
   static constexpr bool fuses_steps = (simd::transposes && R);
-  /// This step's correct and the next step's predict as one pass (a fixed cell's steps).
-  template <bool R, class Before, class After>
+  /// This step's correct and the next step's predict as one pass.
+  template <bool R, class Before, class Corrected, class After>
   [[gnu::always_inline]] static inline void correct_predict(Particles<R>& p, Data<R>&, double dt,
                                                             const Mat2& h_inv, Before&& before,
-                                                            After&& after, DiscRange r = {}) {
-    kicks<true, true>(p, S::close_kick * dt, S::open_kick * dt, dt, h_inv, before, after, r);
+                                                            Corrected&& corrected, After&& after,
+                                                            DiscRange r = {}) {
+    kicks<true, true>(p, S::close_kick * dt, S::open_kick * dt, dt, h_inv, before, corrected, after,
+                      r);
   }
 };
 
