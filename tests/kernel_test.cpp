@@ -550,6 +550,15 @@ BOOST_AUTO_TEST_CASE(kinetic_stress_is_the_same_sum_whoever_forms_it) {
   for (std::size_t i = 0; i < n; ++i) one_at_a_time(i, p.v[i]);
   one_at_a_time.finish();
   BOOST_TEST((KineticStress::total(discs.data(), 3) == k));
+  KineticStress::Sums fours(3);  // (portable vectors, as a build without AVX-512 sums them)
+  for (std::size_t i = 0; i < n; i += 4) {
+    auto& acc = fours[i / KineticStress::chunk];
+    if (i + 4 <= n)
+      KineticStress::add_four(acc, p.mass.data(), i, p.v[i].data());
+    else
+      for (std::size_t j = i; j < n; ++j) KineticStress::add_one(acc, p.mass.data(), j, p.v[j]);
+  }
+  BOOST_TEST((KineticStress::total(fours.data(), 3) == k));
   p.v[140].x() += 1.0;  // (a disc of the partial chunk counts)
   BOOST_TEST((KineticStress::of(p) != k));
 }
