@@ -516,9 +516,7 @@ class Simulation {
         }
       if (!predicted) {
         Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather(), discs);
-        if constexpr (Cell::deforming)
-          KineticStress::add(p_, discs, kinetic_.data() + discs.begin / KineticStress::chunk,
-                             discs.begin / KineticStress::chunk);
+        if constexpr (Cell::deforming) KineticStress::add(p_, discs, kinetic_.data());
       }
       busy = team_clock() - t0;
       if constexpr (Cell::deforming) {

@@ -15,10 +15,10 @@ namespace gdem {
 /// The discs go in chunks of `chunk`, each chunk summed in 8 lanes laid out as four discs'
 /// 2-vectors (x0 y0 x1 y1 ...): disc i's m vx vx and m vy vy in lanes 2 (i % 4) and
 /// 2 (i % 4) + 1 of `diag`, m vx vy in lane 2 (i % 4) of `cross` (a vector's odd lanes of
-/// `cross`, m vy vx, are left unread). The chunks' sums
-/// are added in chunk order and the lanes in lane order at the end (`total`). So any split of
-/// the discs into blocks of whole chunks (a team's, whatever their sizes) gives the same bits,
-/// and the running sum is 16 independent chains instead of one chain of N dependent additions.
+/// `cross`, m vy vx, are left unread). The chunks' sums are added in chunk order and the
+/// lanes in lane order at the end (`total`). So any split of the discs into blocks of whole
+/// chunks (a team's, whatever their sizes) gives the same bits, and the running sums are
+/// twelve independent chains instead of three chains of N dependent additions.
 ///
 /// `Adder` is the hook a stepper's fused pass calls with each disc's corrected velocity
 /// (gdem::FusesSteps): four discs at a time where the pass holds them in a vector
