@@ -68,12 +68,11 @@ struct KineticStress {
     acc.cross[l] = acc.cross[l] + mx * vy;
   }
 
-  /// The hook: sums the velocities it is shown into `sums[i / chunk - first]`, each chunk from
-  /// its start and in disc order (`finish` writes the last one).
+  /// The hook: sums the velocities it is shown into `sums[i / chunk]`, each chunk from its
+  /// start and in disc order (`finish` writes the last one).
   class Adder {
    public:
-    Adder(const double* mass, Sum* sums, std::size_t first = 0)
-        : mass_(mass), sums_(sums), first_(first) {}
+    Adder(const double* mass, Sum* sums) : mass_(mass), sums_(sums) {}
     template <class Group, class V>
     void operator()(std::size_t i, const Group& g, const V& v) {
       enter(i);
@@ -84,7 +83,7 @@ struct KineticStress {
       add_one(acc_, mass_, i, v);
     }
     void finish() {
-      if (current_ != none) sums_[current_ - first_] = acc_;
+      if (current_ != none) sums_[current_] = acc_;
       current_ = none;
     }
 
@@ -98,7 +97,7 @@ struct KineticStress {
     }
     const double* mass_;
     Sum* sums_;
-    std::size_t first_, current_ = none;
+    std::size_t current_ = none;
     Sum acc_;
   };
 
