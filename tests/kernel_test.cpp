@@ -445,6 +445,8 @@ void verlet_passes_match_the_scheme() {
 struct HookLog {
   std::vector<std::pair<char, std::size_t>> calls;
   std::vector<Vec2> seen;
+  std::vector<simd::Moved4> moved;  // what `after` was shown of disc i's group (with AVX-512)
+  std::vector<std::size_t> lane;    // and where disc i was in it (-1: not shown so)
 };
 struct LoggingHook {
   HookLog* log;
@@ -458,7 +460,29 @@ struct LoggingHook {
   void operator()(std::size_t i, const Group& g, const simd::Doubles& v) const {
     for (std::size_t l = 0; l < g.size(); ++l) (*this)(i + l, Vec2(v[2 * l], v[2 * l + 1]));
   }
+  template <class Group>
+  void operator()(std::size_t i, const Group& g, const simd::Moved4& m) const {
+    for (std::size_t l = 0; l < g.size(); ++l) {
+      (*this)(i + l);
+      log->moved[i + l] = m;
+      log->lane[i + l] = l;
+    }
+  }
 };
+// Whether disc i's values as `after` was shown them in a group are those the pass left.
+template <bool R, class Data>
+bool shown_as_stored(const HookLog& log, std::size_t i, const Particles<R>& p, const Data& d) {
+  const simd::Moved4& m = log.moved[i];
+  const std::size_t l = log.lane[i];
+  const auto pair = [&](const simd::Doubles& x) { return Vec2(x[2 * l], x[2 * l + 1]); };
+  bool ok = pair(m.s) == p.s[i] && pair(m.v) == p.v[i];
+  if constexpr (R) {
+    ok = ok && m.w[l] == p.angular.omega[i];
+    if constexpr (requires { d.angular.dr; })
+      ok = ok && pair(m.dr) == d.angular.dr[i] && m.dtheta[l] == d.angular.dtheta[i];
+  }
+  return ok;
+}
 
 // A step's correct and the next one's predict as one pass (gdem::FusesSteps, what the driver
 // runs between steps), over the whole range and over ranges cut inside groups of four,
@@ -479,6 +503,7 @@ void fused_passes_match_the_passes(const char* name) {
   if constexpr (std::is_same_v<Step, integrate::Gear3>) d = gear;
   const Particles<R> p0 = p;
   const auto d0 = d;
+  constexpr bool in_groups = simd::transposes && (R || std::is_same_v<Step, integrate::Gear3>);
   Step::predict(p, d, dt, h_inv);
   Step::correct(p, d, dt, h_inv);
   const std::vector<Vec2> corrected = p.v;
@@ -502,11 +527,13 @@ void fused_passes_match_the_passes(const char* name) {
         std::string(name) + (R ? ", rotating, " : ", ") + std::to_string(cuts.size() - 1);
     Particles<R> q = p0;
     auto e = d0;
-    HookLog log{{}, std::vector<Vec2>(n, Vec2::Constant(std::nan("")))};
+    HookLog log{{}, std::vector<Vec2>(n, Vec2::Constant(std::nan(""))), {}, {}};
     Step::predict(q, e, dt, h_inv);
-    bool ordered = true;
+    bool ordered = true, shown = true;
     for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
       log.calls.clear();
+      log.moved.assign(n, simd::Moved4{});
+      log.lane.assign(n, std::size_t(-1));
       Step::correct_predict(q, e, dt, h_inv, LoggingHook{&log, 'b'}, LoggingHook{&log, 'c'},
                             LoggingHook{&log, 'a'}, DiscRange{cuts[c], cuts[c + 1]});
       // each disc of the range: b, c, a once each, in that order; nothing else
@@ -515,11 +542,16 @@ void fused_passes_match_the_passes(const char* name) {
       for (std::size_t i = 0; i < n; ++i) {
         const bool inside = i >= cuts[c] && i < cuts[c + 1];
         ordered = ordered && order[i] == (inside ? "bca" : "");
+        // after's group form (with AVX-512, where the pass takes four discs at a time) shows
+        // each disc's values as they were stored
+        if (inside && in_groups)
+          shown = shown && log.lane[i] != std::size_t(-1) && shown_as_stored(log, i, q, e);
       }
     }
     Step::correct(q, e, dt, h_inv);
     BOOST_TEST(same(q, e), what << " ranges");
     BOOST_TEST(ordered, what << " ranges: hooks in order");
+    BOOST_TEST(shown, what << " ranges: after's groups as stored");
     BOOST_TEST((log.seen == corrected), what << " ranges: corrected velocities");
   }
   BOOST_TEST(!same(p0, d0), name);  // (not vacuous: the two steps changed the state)

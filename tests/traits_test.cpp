@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 #include <type_traits>
 #include <vector>
 
@@ -117,8 +118,9 @@ static_assert(!HasSpin<Particles<false>> && HasSpin<Particles<true>>,
               "only rotating particles carry a spin");
 
 // The steppers' per-disc hooks (gdem::Stepper), on which the driver's fused passes rely:
-// predict calls after(i) exactly once, when disc i is moved for good; correct calls
-// before(i) exactly once, before it reads disc i's force or torque. Checked against the
+// predict calls after(i) exactly once, when disc i is moved for good (or, with AVX-512, once
+// for each group of four discs, shown the values it stored: after(i, group, moved)); correct
+// calls before(i) exactly once, before it reads disc i's force or torque. Checked against the
 // same step without hooks, bit for bit.
 namespace {
 template <class S, bool R>
@@ -146,21 +148,44 @@ void check_hooks() {
   auto q = p;
   auto dq = d;
 
+  // what each disc shows the hook: read from the arrays (after(i)), or, four discs at a time,
+  // the values the pass holds (after(i, group, moved), simd::Moved4)
   std::vector<int> calls(n, 0);
-  std::vector<Vec2> s_seen(n), v_seen(n);
-  S::predict(p, d, dt, h_inv, [&](std::size_t i) {
-    ++calls[i];
-    s_seen[i] = p.s[i];
-    v_seen[i] = p.v[i];
+  std::vector<Vec2> s_seen(n), v_seen(n), dr_seen(n);
+  std::vector<double> w_seen(n), dtheta_seen(n);
+  constexpr bool increments = R && StoresIncrements<S>;
+  S::predict(p, d, dt, h_inv, [&](std::size_t i, const auto&... group) {
+    if constexpr (sizeof...(group) == 0) {
+      ++calls[i];
+      s_seen[i] = p.s[i];
+      v_seen[i] = p.v[i];
+      if constexpr (R) w_seen[i] = p.angular.omega[i];
+      if constexpr (increments) {
+        dr_seen[i] = d.angular.dr[i];
+        dtheta_seen[i] = d.angular.dtheta[i];
+      }
+    } else {
+      const auto& [g, m] = std::tie(group...);
+      for (std::size_t l = 0; l < g.size(); ++l) {
+        ++calls[i + l];
+        s_seen[i + l] = Vec2(m.s[2 * l], m.s[2 * l + 1]);
+        v_seen[i + l] = Vec2(m.v[2 * l], m.v[2 * l + 1]);
+        w_seen[i + l] = m.w[l];
+        dr_seen[i + l] = Vec2(m.dr[2 * l], m.dr[2 * l + 1]);
+        dtheta_seen[i + l] = m.dtheta[l];
+      }
+    }
   });
   S::predict(q, dq, dt, h_inv);
   for (std::size_t i = 0; i < n; ++i) {
     BOOST_TEST(calls[i] == 1);
     BOOST_TEST((s_seen[i] == q.s[i] && v_seen[i] == q.v[i] && p.s[i] == q.s[i]));
-    if constexpr (R) BOOST_TEST(p.angular.omega[i] == q.angular.omega[i]);
-    if constexpr (R && StoresIncrements<S>)
-      BOOST_TEST(
-          (d.angular.dr[i] == dq.angular.dr[i] && d.angular.dtheta[i] == dq.angular.dtheta[i]));
+    if constexpr (R)
+      BOOST_TEST((p.angular.omega[i] == q.angular.omega[i] && w_seen[i] == q.angular.omega[i]));
+    if constexpr (increments)
+      BOOST_TEST((d.angular.dr[i] == dq.angular.dr[i] && dr_seen[i] == dq.angular.dr[i] &&
+                  d.angular.dtheta[i] == dq.angular.dtheta[i] &&
+                  dtheta_seen[i] == dq.angular.dtheta[i]));
   }
 
   // correct: the hook supplies the new forces (the arrays hold NaN until it does)

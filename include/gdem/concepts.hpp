@@ -96,7 +96,9 @@ concept VectorisedLaw =
 /// | `S::predict(p, d, dt, h_inv, f, r)` | moves the discs r to t + dt (s += h^-1 dr); in a |
 /// |                                  | rotating scene also stores dr and dtheta (below),   |
 /// |                                  | from which the driver integrates the tangential     |
-/// |                                  | slip; calls f(i) once disc i is moved               |
+/// |                                  | slip; calls f(i) once disc i is moved, or f(i, g, m)|
+/// |                                  | once the discs of a simd::Pairs4 group g are, shown |
+/// |                                  | their new values m (simd::Moved4)                   |
 /// | `S::correct(p, d, dt, h_inv, f, r)` | ends the step of the discs r with the new forces |
 /// |                                  | p.f (and torques): calls f(i) before it reads disc  |
 /// |                                  | i's force or torque                                 |
@@ -109,27 +111,30 @@ concept VectorisedLaw =
 ///
 /// The hooks f (default `NoDiscHook`) let the driver fuse its own per-disc work into the stepper's
 /// passes (packing the kernel's records after predict, gathering each disc's contact forces in
-/// correct): one pass over the discs instead of two. (A stepper may call them in a pass of their
-/// own where its loops vectorise without them: Gear3 does, measured faster. The built-in steppers'
-/// passes are inlined into the driver (`always_inline`): held by reference in a pass that the
-/// compiler keeps as a function of its own, a hook's pointers are re-read after every store (the
-/// force sums took about a third more of a Gear step, perf), and by value the record pack re-read
-/// what the frictionless pass had just stored (docs/performance.md).) The passes are plain loops
-/// over r, with no barrier: the driver places the barriers where it reads other discs. Rotations
-/// are integrated only when `p` is `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d,
-/// jerk, angular_jerk)` to be started with the jerk (Gear); `S::increments_are_dt_velocity` true
-/// where the step's displacement and rotation are exactly dr = dt v and dtheta = dt w of the
-/// velocities predict leaves (the kick-drift steppers): predict then stores neither, and the
-/// contact kernel forms dt (v_j - v_i) and dt w itself. Otherwise predict stores them in its own
-/// rotating data, `d.angular.dr` and `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper
-/// does not need them carries no such arrays. Also optional, `S::correct_predict(p, d, dt, h_inv,
-/// f, c, g, r)` with `S::fuses_steps<rotating>` (`FusesSteps`): correct(f) of one step and
-/// predict(g) of the next as one pass, the same result bit for bit, calling c with each disc's
-/// corrected velocity in between: `c(i, v)` (a Vec2), or `c(i, group, v)` for the discs of a
-/// simd::Pairs4 group whose 2-vectors v holds. The driver calls it between steps, in the scenes
-/// for which the stepper says it pays: a deforming cell's team sums the kinetic stress that the
-/// cell's correct needs in c (core/kinetic_stress.hpp); the cell moves after the pass, since
-/// predict's h^-1 is the one correct used (only the cell's rates change in its correct).
+/// correct): one pass over the discs instead of two. A hook given to predict takes both forms, one
+/// disc or a group of four: a pass that holds four discs' values in vectors shows them, and the
+/// driver forms four records from them without reading the discs back. (A stepper may call a hook
+/// in a pass of its own where its loops vectorise without it: the built-in steppers' vector passes
+/// call `before` so, measured faster. The built-in steppers' passes are inlined into the driver
+/// (`always_inline`): held by reference in a pass that the compiler keeps as a function of its own,
+/// a hook's pointers are re-read after every store (the force sums took about a third more of a
+/// Gear step, perf), and by value the record pack re-read what the frictionless pass had just
+/// stored (docs/performance.md).) The passes are plain loops over r, with no barrier: the driver
+/// places the barriers where it reads other discs. Rotations are integrated only when `p` is
+/// `Particles<true>`. Optional: `S::wants_jerk` and `S::set_jerk(d, jerk, angular_jerk)` to be
+/// started with the jerk (Gear); `S::increments_are_dt_velocity` true where the step's displacement
+/// and rotation are exactly dr = dt v and dtheta = dt w of the velocities predict leaves (the
+/// kick-drift steppers): predict then stores neither, and the contact kernel forms dt (v_j - v_i)
+/// and dt w itself. Otherwise predict stores them in its own rotating data, `d.angular.dr` and
+/// `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper does not need them carries no
+/// such arrays. Also optional, `S::correct_predict(p, d, dt, h_inv, f, c, g, r)` with
+/// `S::fuses_steps<rotating>` (`FusesSteps`): correct(f) of one step and predict(g) of the next as
+/// one pass, the same result bit for bit, calling c with each disc's corrected velocity in between:
+/// `c(i, v)` (a Vec2), or `c(i, group, v)` for the discs of a simd::Pairs4 group whose 2-vectors v
+/// holds. The driver calls it between steps, in the scenes for which the stepper says it pays: a
+/// deforming cell's team sums the kinetic stress that the cell's correct needs in c
+/// (core/kinetic_stress.hpp); the cell moves after the pass, since predict's h^-1 is the one
+/// correct used (only the cell's rates change in its correct).
 template <class S, bool Rotating>
 concept StepperFor = requires(Particles<Rotating>& p, typename S::template Data<Rotating>& d,
                               double dt, const Mat2& h_inv) {

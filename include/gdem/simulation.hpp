@@ -955,6 +955,17 @@ class Simulation {
           simd::store_record(s[i].data(), v[i].data(), radius[i], 0.0, none, records[i].x);
       }
     }
+    // Four discs' records from the values their pass holds in registers (simd::Moved4).
+    void operator()([[maybe_unused]] std::size_t i, [[maybe_unused]] const simd::Pairs4& g,
+                    [[maybe_unused]] const simd::Moved4& m) const {
+      if constexpr (packed_records) {
+        const simd::Doubles r = g.load_singles(radius + i);
+        if constexpr (rotating && !increments_from_velocity)
+          g.store_records(m.s, m.v, r, m.dtheta, m.dr, records[i].x);
+        else
+          g.store_records(m.s, m.v, r, m.w, simd::Doubles{}, records[i].x);
+      }
+    }
   };
   RecordPack record_pack() {
     RecordPack r{p_.s.data(), p_.v.data(), p_.radius.data(), nullptr,

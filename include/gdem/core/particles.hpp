@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include "gdem/core/simd.hpp"
@@ -126,13 +127,16 @@ struct DiscRange {
 /// result is the same bit for bit. The step's displacement and rotation are dt v and dt w of
 /// the velocities it leaves (the slip of the tangential springs: the contact kernel forms
 /// them, nothing stores them). `before`, `corrected` and `after` are the driver's per-disc
-/// work (corrected sees the velocity the step ends with, four discs at a time where they are
-/// in a vector: `corrected(i, group, v)`); no closing barrier. Discs `r` only.
+/// work (corrected sees the velocity the step ends with, and after the disc's new values,
+/// four discs at a time where they are in vectors: `corrected(i, group, v)` and
+/// `after(i, group, moved)`, simd::Moved4); no closing barrier. Discs `r` only.
 ///
-/// With AVX-512, in a rotating scene, the linear part takes four discs to a vector
-/// (simd::Pairs4), the spins and each hook a pass of their own; otherwise one pass, the hooks
-/// fused, each disc's 2-vectors one SSE register. Measured on the A-0 packing (native build,
-/// one CPU, 2026-12-20): frictional Verlet 1.046 with both passes so; frictionless 0.945, the
+/// With AVX-512, in a rotating scene, the discs go four at a time (simd::Pairs4: the
+/// 2-vectors in one vector, the spins in four lanes of another), `before` in a pass of its
+/// own; otherwise one pass, the hooks fused, each disc's 2-vectors one SSE register. Measured
+/// on the A-0 packing (native build, one CPU): frictional Verlet 1.046 with the vectors, the
+/// spins and `after` then each in a loop of their own (2026-12-20), and 1.04 more with all in
+/// one loop, the records formed from the registers (2026-12-21); frictionless 0.945, the
 /// hooks' fused pass being worth more than the vectors in a pass this light (kept fused).
 template <bool Close, bool Open, bool R, class Before, class Corrected, class After>
 [[gnu::always_inline]] inline void kicks(Particles<R>& p, double tau_close, double tau_open,
@@ -151,24 +155,24 @@ template <bool Close, bool Open, bool R, class Before, class Corrected, class Af
       const simd::Pairs4 g(end - i);
       const std::size_t k = 2 * i;
       const simd::Doubles fk = g.load(fd + k), im = g.spread(d.inv_mass + i);
-      simd::Doubles vk = g.load(vd + k);
+      simd::Moved4 m{{}, g.load(vd + k), {}, g.load_singles(d.angular.omega + i), {}};
       if constexpr (Close) {
-        vk = simd::fma(tau_close * im, fk, vk);
-        corrected(i, g, vk);
+        m.v = simd::fma(tau_close * im, fk, m.v);
+        corrected(i, g, std::as_const(m.v));
       }
-      if constexpr (Open) vk = simd::fma(tau_open * im, fk, vk);
-      g.store(vd + k, vk);
-      if constexpr (Open) g.store(sd + k, g.load(sd + k) + pm * vk);
+      if constexpr (Open) m.v = simd::fma(tau_open * im, fk, m.v);
+      g.store(vd + k, m.v);
+      const simd::Doubles tk = g.load_singles(d.angular.torque + i),
+                          ii = g.load_singles(d.angular.inv_inertia + i);
+      if constexpr (Close) m.w = simd::fma(tau_close * ii, tk, m.w);
+      if constexpr (Open) m.w = simd::fma(tau_open * ii, tk, m.w);
+      g.store_singles(d.angular.omega + i, m.w);
+      if constexpr (Open) {
+        m.s = g.load(sd + k) + pm * m.v;
+        g.store(sd + k, m.s);
+        after(i, g, std::as_const(m));
+      }
     }
-    const auto& a = d.angular;
-    for (std::size_t i = first; i < end; ++i) {
-      double w = a.omega[i];
-      if constexpr (Close) w = w + tau_close * a.inv_inertia[i] * a.torque[i];
-      if constexpr (Open) w = w + tau_open * a.inv_inertia[i] * a.torque[i];
-      a.omega[i] = w;
-    }
-    if constexpr (Open)
-      for (std::size_t i = first; i < end; ++i) after(i);
   } else {
     for (std::size_t i = first; i < end; ++i) {
       if constexpr (Close) before(i);

@@ -245,6 +245,43 @@ struct Pairs4 {
     return Doubles(_mm512_maskz_permutexvar_pd(pairs, _mm512_set_epi64(3, 3, 2, 2, 1, 1, 0, 0),
                                                _mm512_maskz_loadu_pd(singles, p)));
   }
+  /// One double per disc from p (disc i's) in lanes 0-3, zero past the group's discs and in
+  /// lanes 4-7: the form of the discs' angular values (4 lanes of 8 cost what 8 would, and need
+  /// no 256-bit instruction set beyond AVX-512F).
+  Doubles load_singles(const double* p) const {
+    if (singles != 0x0f) return Doubles(_mm512_maskz_loadu_pd(singles, p));
+    const __m512d z = _mm512_setzero_pd();  // (zero-extended: no 512-bit load past the group)
+    return Doubles(_mm512_mask_insertf64x4(z, 0xff, z, _mm256_loadu_pd(p), 0));
+  }
+  void store_singles(double* p, const Doubles& x) const {
+    if (singles == 0x0f)
+      _mm256_storeu_pd(p, _mm512_maskz_extractf64x4_pd(0x0f, __m512d(x), 0));
+    else
+      _mm512_mask_storeu_pd(p, singles, __m512d(x));
+  }
+  /// The group's 64-byte records (as store_record's, `out` aligned, one every 8 doubles): disc
+  /// l's is a_l, b_l, c0_l, c1_l, d_l, with a, b, d 2-vectors as the group's and c0, c1 singles.
+  /// Ten shuffles for four records where store_record takes five for one.
+  void store_records(const Doubles& a, const Doubles& b, const Doubles& c0, const Doubles& c1,
+                     const Doubles& d, double* out) const {
+    const __m512d c = _mm512_permutex2var_pd(  // c0_0 c1_0 c0_1 c1_1 ...
+        __m512d(c0), _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0), __m512d(c1));
+    const auto pick = [](__m512d x, __m512d y, auto imm) {  // 128-bit lanes of x, x, y, y
+      return _mm512_mask_shuffle_f64x2(x, 0xff, x, y, decltype(imm)::value);
+    };
+    using low = std::integral_constant<int, 0x44>;   // lanes 0 1 of each
+    using high = std::integral_constant<int, 0xEE>;  // lanes 2 3
+    using even = std::integral_constant<int, 0x88>;  // lanes 0 2 of each
+    using odd = std::integral_constant<int, 0xDD>;   // lanes 1 3
+    const __m512d ab01 = pick(__m512d(a), __m512d(b), low{}),
+                  ab23 = pick(__m512d(a), __m512d(b), high{}), cd01 = pick(c, __m512d(d), low{}),
+                  cd23 = pick(c, __m512d(d), high{});
+    const __m512d r[4] = {pick(ab01, cd01, even{}), pick(ab01, cd01, odd{}),
+                          pick(ab23, cd23, even{}), pick(ab23, cd23, odd{})};
+    const std::size_t discs = size();
+    for (std::size_t l = 0; l < 4; ++l)
+      if (l < discs) _mm512_store_pd(out + 8 * l, r[l]);
+  }
   /// Each disc's pair swapped: y0 x0 y1 x1 ...
   static Doubles swapped(const Doubles& x) {
     const __m512d v(x);
@@ -294,6 +331,12 @@ struct Pairs4 {
   void store(A&&...) const;
   template <class... A>
   Doubles spread(A&&...) const;
+  template <class... A>
+  Doubles load_singles(A&&...) const;
+  template <class... A>
+  void store_singles(A&&...) const;
+  template <class... A>
+  void store_records(A&&...) const;
   static Doubles swapped(const Doubles&);
   std::size_t size() const;
 };
@@ -304,6 +347,14 @@ struct PairMatrix {
   Doubles operator*(const Doubles&) const;
 };
 #endif
+
+/// What a pass shows a hook of the four discs of a Pairs4 group it has just moved (and stored):
+/// s, v and the step's displacement dr as the group's 2-vectors, the spin w and the step's
+/// rotation dtheta one per disc in lanes 0-3 (Pairs4::load_singles). Zero what the scene or the
+/// stepper does not have: w without rotation, dr and dtheta where the stepper stores none.
+struct Moved4 {
+  Doubles s, v, dr, w, dtheta;
+};
 
 /// Writes the lanes of x to out[0 .. lanes).
 template <class T>

@@ -126,13 +126,16 @@ struct Gear3 {
  private:
   /// The corrector (Correct: `before(i)` first, then each disc's D = (F/m - a_pred) dt^2/2
   /// applied to its four values, the corrected velocity shown to `corrected`), the predictor
-  /// (Predict: each disc's Taylor step, then `after(i)`), or both, the corrector first: each disc's
+  /// (Predict: each disc's Taylor step, then `after`), or both, the corrector first: each disc's
   /// arithmetic is that of the two passes in turn, so the result is the same bit for bit. With
-  /// AVX-512 the linear values go four discs to a vector (simd::Pairs4: native frictional
-  /// Gear 1.06-1.11x its build with Eigen's 2-vectors, docs/performance.md); the angular ones in a
-  /// loop of their own. `before` runs as a pass of its own (fused into the corrector's loop it cost
-  /// ~10 % of a Gear step), `after` too where the linear loop is vectorised or the scene rotates
-  /// (fused into the angular loop it cost ~2-4 %: same-run A/Bs, native build).
+  /// AVX-512 the values go four discs at a time (simd::Pairs4: the 2-vectors in one vector, the
+  /// angular values in four lanes of another; native frictional Gear 1.06-1.11x its build with
+  /// Eigen's 2-vectors, docs/performance.md), and `after` is shown the group's new values in
+  /// registers (simd::Moved4), from which the driver forms the kernel's records without reading
+  /// them back (1.05-1.08x the angular values and `after` in loops of their own, 2026-12-21).
+  /// `before` runs as a pass of its own (fused into the corrector's loop it cost ~10 %
+  /// of a Gear step). Without AVX-512 the angular values have a loop of their own, and `after`
+  /// follows it in rotating scenes.
   template <bool Correct, bool Predict, bool R, class Before, class Corrected, class After>
   [[gnu::always_inline]] static inline void pass(Particles<R>& p, Data<R>& d, double dt,
                                                  const Mat2& h_inv, Before&& before,
@@ -161,9 +164,23 @@ struct Gear3 {
         a = a + dt * b;
       }
     };
+    // The same for the angular values (the angle itself not kept): its increment dtheta is
+    // the rotation over the step, from the same Taylor series as the displacement.
+    const auto turn = [&]<class X>(X& w, X& al, X& be, const X& accel, X& dtheta) {
+      if constexpr (Correct) {
+        const X da = accel - al;
+        w = w + kv * da;
+        al = al + c2 * da;
+        be = be + kb * da;
+      }
+      if constexpr (Predict) {
+        dtheta = dt * w + h2 * al + h3 * be;
+        w = w + (dt * al + h2 * be);
+        al = al + dt * be;
+      }
+    };
     const DiscArrays<R> q(p);  // (the pointers taken once)
     const std::size_t first = r.begin, n = r.end_of(q.n);
-    constexpr bool after_apart = simd::transposes || R;
     if constexpr (Correct)
       for (std::size_t i = first; i < n; ++i) before(i);
     Vec2* const s = q.s;
@@ -173,7 +190,13 @@ struct Gear3 {
     Vec2* const a = d.a.data();
     Vec2* const b = d.b.data();
     [[maybe_unused]] Vec2* increment = nullptr;  // (rotating scenes: the kernel's dr)
-    if constexpr (R && Predict) increment = d.angular.dr.data();
+    [[maybe_unused]] double *alpha = nullptr, *beta = nullptr, *dtheta = nullptr;
+    if constexpr (R) {
+      alpha = d.angular.alpha.data();
+      beta = d.angular.beta.data();
+      dtheta = d.angular.dtheta.data();
+      if constexpr (Predict) increment = d.angular.dr.data();
+    }
     if constexpr (simd::transposes) {
       const simd::PairMatrix ms(mr(0, 0), mr(0, 1), mr(1, 0), mr(1, 1));
       const simd::PairMatrix l(h_inv(0, 0), h_inv(0, 1), h_inv(1, 0), h_inv(1, 1));
@@ -183,16 +206,31 @@ struct Gear3 {
       for (std::size_t i = first; i < n; i += 4) {
         const simd::Pairs4 g(n - i);
         const std::size_t k = 2 * i;
-        simd::Doubles sk = g.load(sd + k), vk = g.load(vd + k), ak = g.load(ad + k),
-                      bk = g.load(bd + k), accel, dr;
+        simd::Moved4 m{g.load(sd + k), g.load(vd + k), {}, {}, {}};
+        simd::Doubles ak = g.load(ad + k), bk = g.load(bd + k), accel;
         if constexpr (Correct) accel = g.spread(inv_mass + i) * g.load(fd + k);
-        advance(sk, vk, ak, bk, accel, ms, l, dr,
+        advance(m.s, m.v, ak, bk, accel, ms, l, m.dr,
                 [&](const simd::Doubles& u) { corrected(i, g, u); });
-        g.store(sd + k, sk);
-        g.store(vd + k, vk);
+        g.store(sd + k, m.s);
+        g.store(vd + k, m.v);
         g.store(ad + k, ak);
         if constexpr (Correct) g.store(bd + k, bk);
-        if constexpr (R && Predict) g.store(increment->data() + k, dr);
+        if constexpr (R) {
+          const auto& an = q.angular;
+          simd::Doubles al = g.load_singles(alpha + i), be = g.load_singles(beta + i), torque;
+          m.w = g.load_singles(an.omega + i);
+          if constexpr (Correct)
+            torque = g.load_singles(an.inv_inertia + i) * g.load_singles(an.torque + i);
+          turn(m.w, al, be, torque, m.dtheta);
+          g.store_singles(an.omega + i, m.w);
+          g.store_singles(alpha + i, al);
+          if constexpr (Correct) g.store_singles(beta + i, be);
+          if constexpr (Predict) {
+            g.store(increment->data() + k, m.dr);
+            g.store_singles(dtheta + i, m.dtheta);
+          }
+        }
+        if constexpr (Predict) after(i, g, std::as_const(m));
       }
     } else {
       for (std::size_t i = first; i < n; ++i) {
@@ -201,35 +239,23 @@ struct Gear3 {
         advance(s[i], v[i], a[i], b[i], accel, mr, h_inv, dr,
                 [&](const Vec2& u) { corrected(i, u); });
         if constexpr (R && Predict) increment[i] = dr;
-        if constexpr (Predict && !after_apart) after(i);
+        if constexpr (Predict && !R) after(i);
+      }
+      if constexpr (R) {
+        const auto& an = q.angular;
+        for (std::size_t i = first; i < n; ++i) {
+          double w = an.omega[i], al = alpha[i], be = beta[i], torque = 0.0, rotation;
+          if constexpr (Correct) torque = an.inv_inertia[i] * an.torque[i];
+          turn(w, al, be, torque, rotation);
+          an.omega[i] = w;
+          alpha[i] = al;
+          if constexpr (Correct) beta[i] = be;
+          if constexpr (Predict) dtheta[i] = rotation;
+        }
+        if constexpr (Predict)
+          for (std::size_t i = first; i < n; ++i) after(i);
       }
     }
-    if constexpr (R) {
-      const auto& an = q.angular;
-      double* const alpha = d.angular.alpha.data();
-      double* const beta = d.angular.beta.data();
-      double* const dtheta = d.angular.dtheta.data();
-      for (std::size_t i = first; i < n; ++i) {
-        double w = an.omega[i], al = alpha[i], be = beta[i];
-        if constexpr (Correct) {
-          const double da = an.inv_inertia[i] * an.torque[i] - al;
-          w = w + kv * da;
-          al = al + c2 * da;
-          be = be + kb * da;
-          beta[i] = be;
-        }
-        if constexpr (Predict) {
-          // The rotation over the step, from the same Taylor series as the displacement.
-          dtheta[i] = dt * w + h2 * al + h3 * be;
-          w = w + (dt * al + h2 * be);
-          al = al + dt * be;
-        }
-        an.omega[i] = w;
-        alpha[i] = al;
-      }
-    }
-    if constexpr (Predict && after_apart)
-      for (std::size_t i = first; i < n; ++i) after(i);
   }
 };
 
