@@ -73,7 +73,9 @@ void vector_lanes_match_scalar(double zeta_t) {
   BOOST_TEST(fast.pairs().size() % 8 != 0);
   // With AVX-512 a group of 8 entries whose discs i lie within 8 consecutive ones takes them
   // by permutations of the arrays (simd::Window8), any other by record transposes: the list
-  // must have both kinds for the comparison to cover both.
+  // must have both kinds for the comparison to cover both. (Gear transposes both ends of
+  // every group: its increments are in the records alone. The list rebuilt with them there,
+  // their records must keep them: else the runs part within the 200 steps.)
   if constexpr (simd::transposes) {
     using Sim = decltype(fast);
     std::size_t windowed = 0, transposed = 0;

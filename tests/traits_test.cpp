@@ -123,6 +123,26 @@ static_assert(!HasSpin<Particles<false>> && HasSpin<Particles<true>>,
 // calls before(i) exactly once, before it reads disc i's force or torque. Checked against the
 // same step without hooks, bit for bit.
 namespace {
+// A predict hook that keeps the increments it is shown in groups (gdem::KeepsIncrements), as
+// the driver's records do: the stepper then leaves its own arrays of them alone.
+struct KeepingHook {
+  static constexpr bool keeps_increments = true;
+  std::vector<Vec2>* dr;
+  std::vector<double>* dtheta;
+  std::vector<int>* in_group;
+  void operator()(std::size_t) const {}
+  template <class Group>
+  void operator()(std::size_t i, const Group& g, const simd::Moved4& m) const {
+    for (std::size_t l = 0; l < g.size(); ++l) {
+      (*dr)[i + l] = Vec2(m.dr[2 * l], m.dr[2 * l + 1]);
+      (*dtheta)[i + l] = m.dtheta[l];
+      ++(*in_group)[i + l];
+    }
+  }
+};
+static_assert(KeepsIncrements<KeepingHook> && KeepsIncrements<const KeepingHook&> &&
+              !KeepsIncrements<NoDiscHook>);
+
 template <class S, bool R>
 void check_hooks() {
   prep::LatticeSpec spec;
@@ -176,7 +196,31 @@ void check_hooks() {
       }
     }
   });
-  S::predict(q, dq, dt, h_inv);
+  if constexpr (increments) {  // kept by the hook: shown in groups, stored only where not
+    auto pk = q;
+    auto dk = dq;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::fill(dk.angular.dr.begin(), dk.angular.dr.end(), Vec2(nan, nan));
+    std::fill(dk.angular.dtheta.begin(), dk.angular.dtheta.end(), nan);
+    std::vector<Vec2> dr_kept(n, Vec2(nan, nan));
+    std::vector<double> dtheta_kept(n, nan);
+    std::vector<int> in_group(n, 0);
+    S::predict(pk, dk, dt, h_inv, KeepingHook{&dr_kept, &dtheta_kept, &in_group});
+    S::predict(q, dq, dt, h_inv);
+    for (std::size_t i = 0; i < n; ++i) {
+      BOOST_TEST(pk.s[i] == q.s[i]);
+      if (in_group[i] == 1)  // (with AVX-512)
+        BOOST_TEST((dr_kept[i] == dq.angular.dr[i] && dtheta_kept[i] == dq.angular.dtheta[i] &&
+                    std::isnan(dk.angular.dr[i].x()) && std::isnan(dk.angular.dtheta[i])));
+      else
+        BOOST_TEST((in_group[i] == 0 && dk.angular.dr[i] == dq.angular.dr[i] &&
+                    dk.angular.dtheta[i] == dq.angular.dtheta[i]));
+    }
+    BOOST_TEST(std::count(in_group.begin(), in_group.end(), 1) ==
+               (simd::transposes ? long(n) : 0L));
+  } else {
+    S::predict(q, dq, dt, h_inv);
+  }
   for (std::size_t i = 0; i < n; ++i) {
     BOOST_TEST(calls[i] == 1);
     BOOST_TEST((s_seen[i] == q.s[i] && v_seen[i] == q.v[i] && p.s[i] == q.s[i]));

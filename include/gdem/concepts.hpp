@@ -127,7 +127,9 @@ concept VectorisedLaw =
 /// kick-drift steppers): predict then stores neither, and the contact kernel forms dt (v_j - v_i)
 /// and dt w itself. Otherwise predict stores them in its own rotating data, `d.angular.dr` and
 /// `d.angular.dtheta` (`StoresIncrements`): a scene whose stepper does not need them carries no
-/// such arrays. Also optional, `S::correct_predict(p, d, dt, h_inv, f, c, g, r)` with
+/// such arrays. It may leave them unwritten for the discs it shows in a group to a hook that
+/// keeps them (`KeepsIncrements`: the driver's records, from which alone the kernel then reads
+/// them). Also optional, `S::correct_predict(p, d, dt, h_inv, f, c, g, r)` with
 /// `S::fuses_steps<rotating>` (`FusesSteps`): correct(f) of one step and predict(g) of the next as
 /// one pass, the same result bit for bit, calling c with each disc's corrected velocity in between:
 /// `c(i, v)` (a Vec2), or `c(i, group, v)` for the discs of a simd::Pairs4 group whose 2-vectors v

@@ -356,7 +356,7 @@ class Simulation {
     if constexpr (packed_records) {
       records_.resize(p_.size());
       const RecordPack pack = record_pack();
-      for (std::size_t i = 0; i < p_.size(); ++i) pack(i);  // (positions wrapped)
+      for (std::size_t i = 0; i < p_.size(); ++i) pack.rewrapped(i);  // (positions wrapped)
     }
   }
 
@@ -924,7 +924,8 @@ class Simulation {
   // j ends; its i ends, a few consecutive discs, are mostly permuted from the arrays: see
   // load_discs). A stepper that stores its increments (Gear) has nine fields: its record
   // holds dtheta in w's place, and the spins, which only the slip rate needs, are gathered
-  // where the law reads it.
+  // where the law reads it. Its increments are then in the records only (RecordPack), and
+  // both ends of a lane group are transposed from records.
   static constexpr bool packed_records = vectorised && simd::transposes;
   // Whether the step's displacement dr and rotation dtheta are dt v and dt w of the velocities
   // the kernel reads (the stepper's trait, gdem::Stepper): the kernel then takes dt times the
@@ -932,11 +933,17 @@ class Simulation {
   static constexpr bool increments_from_velocity = IncrementsFromVelocity<Step>;
   static_assert(!rotating || increments_from_velocity || StoresIncrements<Step>,
                 "a stepper whose increments are not dt v must store them (gdem::Stepper)");
+  // Whether the records alone hold the step's increments (RecordPack, load_discs).
+  static constexpr bool increments_in_records =
+      packed_records && rotating && !increments_from_velocity;
   struct alignas(64) DiscRecord {
     double x[8];
   };
-  // Disc i's record: the driver's hook in predict's pass (the pointers as ForceGather's).
+  // Disc i's record: the driver's hook in predict's pass (the pointers as ForceGather's). It
+  // keeps the increments of a stepper that stores them (gdem::KeepsIncrements): shown them in
+  // a group, the stepper writes them only here, and the kernel reads them from the records.
   struct RecordPack {
+    static constexpr bool keeps_increments = increments_in_records;
     const Vec2 *s, *v;
     const double* radius;
     const double* omega;   // rotating scenes whose stepper does not store increments
@@ -953,6 +960,16 @@ class Simulation {
           simd::store_record(s[i].data(), v[i].data(), radius[i], omega[i], none, records[i].x);
         else
           simd::store_record(s[i].data(), v[i].data(), radius[i], 0.0, none, records[i].x);
+      }
+    }
+    // Disc i's record again, its position wrapped by a rebuild: the step's increments, where
+    // the records alone hold them, are kept from the record.
+    void rewrapped(std::size_t i) const {
+      if constexpr (increments_in_records) {
+        double* const x = records[i].x;
+        simd::store_record(s[i].data(), v[i].data(), radius[i], x[5], x + 6, x);
+      } else {
+        (*this)(i);
       }
     }
     // Four discs' records from the values their pass holds in registers (simd::Moved4).
@@ -1008,13 +1025,15 @@ class Simulation {
   };
   // The discs idx[k], idx[k + 1], ... of a lane group. Sorted: the side the list is sorted by
   // (i), whose group names a few consecutive discs: where they lie within 8, each field is
-  // one permutation of 8 consecutive values (simd::Window8) instead of a record transpose.
+  // one permutation of 8 consecutive values (simd::Window8) instead of a record transpose,
+  // unless the increments are in the records alone (Gear: both ends transposed and no stores
+  // of its arrays, 1.055-1.062x its windows and arrays, 2026-12-21; Verlet's windows 1.03x).
   template <class T, bool Sorted>
   [[gnu::always_inline]] static inline DiscLanes<T> load_discs(const KernelView& w,
                                                                const std::uint32_t* idx,
                                                                std::size_t k) {
     DiscLanes<T> d{};
-    if constexpr (Sorted && packed_records && simd::is_vector<T>) {
+    if constexpr (Sorted && packed_records && simd::is_vector<T> && !increments_in_records) {
       const std::uint32_t first = idx[k];
       if (windowed_group(idx, k, w.discs)) {
         const simd::Window8 win(idx + k, first);
@@ -1046,7 +1065,12 @@ class Simulation {
       d.r = gather<T>(w.radius, idx, k, 1, 0);
       if constexpr (rotating) {
         d.w = gather<T>(w.omega, idx, k, 1, 0);
-        if constexpr (!increments_from_velocity) {
+        if constexpr (increments_in_records) {  // (one disc: the tail of the list)
+          const double* const x = w.records[idx[k]].x;
+          d.dtheta = x[5];
+          d.drx = x[6];
+          d.dry = x[7];
+        } else if constexpr (!increments_from_velocity) {
           d.drx = gather<T>(w.dr, idx, k, 2, 0);
           d.dry = gather<T>(w.dr, idx, k, 2, 1);
           d.dtheta = gather<T>(w.dtheta, idx, k, 1, 0);

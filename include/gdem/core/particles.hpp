@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <stdexcept>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -107,6 +108,15 @@ struct DiscArrays {
 struct NoDiscHook {
   template <class... Values>
   void operator()(std::size_t, const Values&...) const {}
+};
+
+/// Whether a predict hook keeps the step's increments that the group form shows it
+/// (simd::Moved4's dr and dtheta), `H::keeps_increments`: a stepper that stores its increments
+/// (gdem::StoresIncrements) then need not store them where it shows them so. The driver's
+/// record pack keeps them in the kernel's records, from which alone the kernel then reads them.
+template <class H>
+concept KeepsIncrements = requires {
+  requires std::remove_cvref_t<H>::keeps_increments;
 };
 
 /// The discs [begin, end) a stepper's pass covers: all of them unless the driver sweeps the

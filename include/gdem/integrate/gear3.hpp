@@ -46,7 +46,9 @@ struct Gear3 {
     std::vector<double> alpha, beta;  ///< angular acceleration and its time derivative
     /// The step's displacement and rotation as predict made them (Taylor series in dt, not
     /// dt v and dt w): the contact kernel integrates the springs' slip from them. Written by
-    /// every predict before the kernel reads them: not part of a checkpoint.
+    /// every predict before the kernel reads them (not part of a checkpoint), except where
+    /// predict shows them to a hook that keeps them (gdem::KeepsIncrements: the driver's
+    /// records, with AVX-512; Gear 1.06x, 2026-12-21).
     std::vector<Vec2> dr;
     std::vector<double> dtheta;
   };
@@ -225,7 +227,7 @@ struct Gear3 {
           g.store_singles(an.omega + i, m.w);
           g.store_singles(alpha + i, al);
           if constexpr (Correct) g.store_singles(beta + i, be);
-          if constexpr (Predict) {
+          if constexpr (Predict && !KeepsIncrements<After>) {
             g.store(increment->data() + k, m.dr);
             g.store_singles(dtheta + i, m.dtheta);
           }
