@@ -505,7 +505,7 @@ void fused_passes_match_the_passes(const char* name) {
   if constexpr (std::is_same_v<Step, integrate::Gear3>) d = gear;
   const Particles<R> p0 = p;
   const auto d0 = d;
-  constexpr bool in_groups = simd::transposes && (R || std::is_same_v<Step, integrate::Gear3>);
+  constexpr bool in_groups = simd::transposes;  // (every stepper's vector pass)
   Step::predict(p, d, dt, h_inv);
   Step::correct(p, d, dt, h_inv);
   const std::vector<Vec2> corrected = p.v;

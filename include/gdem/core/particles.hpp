@@ -141,13 +141,13 @@ struct DiscRange {
 /// four discs at a time where they are in vectors: `corrected(i, group, v)` and
 /// `after(i, group, moved)`, simd::Moved4); no closing barrier. Discs `r` only.
 ///
-/// With AVX-512, in a rotating scene, the discs go four at a time (simd::Pairs4: the
-/// 2-vectors in one vector, the spins in four lanes of another), `before` in a pass of its
-/// own; otherwise one pass, the hooks fused, each disc's 2-vectors one SSE register. Measured
-/// on the A-0 packing (native build, one CPU): frictional Verlet 1.046 with the vectors, the
-/// spins and `after` then each in a loop of their own (2026-12-20), and 1.04 more with all in
-/// one loop, the records formed from the registers (2026-12-21); frictionless 0.945, the
-/// hooks' fused pass being worth more than the vectors in a pass this light (kept fused).
+/// With AVX-512 the discs go four at a time (simd::Pairs4: the 2-vectors in one vector, the
+/// spins in four lanes of another), `before` in a pass of its own; otherwise one pass, the
+/// hooks fused, each disc's 2-vectors one SSE register. Measured on the A-0 packing (native
+/// build, one CPU): frictional Verlet 1.046 with the vectors, the spins and `after` then each
+/// in a loop of their own (2026-12-20), and 1.04 more with all in one loop, the records formed
+/// from the registers (2026-12-21). Frictionless Verlet 0.945 with the vectors and `after` in
+/// a loop of its own (the one fused pass kept then), 1.052 with the records from the registers.
 template <bool Close, bool Open, bool R, class Before, class Corrected, class After>
 [[gnu::always_inline]] inline void kicks(Particles<R>& p, double tau_close, double tau_open,
                                          double dt, const Mat2& h_inv, Before&& before,
@@ -155,7 +155,7 @@ template <bool Close, bool Open, bool R, class Before, class Corrected, class Af
   [[maybe_unused]] const Mat2 m = h_inv * dt;
   const DiscArrays<R> d(p);
   const std::size_t first = r.begin, end = r.end_of(d.n);
-  if constexpr (simd::transposes && R) {
+  if constexpr (simd::transposes) {
     if constexpr (Close)
       for (std::size_t i = first; i < end; ++i) before(i);
     const simd::PairMatrix pm(m(0, 0), m(0, 1), m(1, 0), m(1, 1));
@@ -165,18 +165,21 @@ template <bool Close, bool Open, bool R, class Before, class Corrected, class Af
       const simd::Pairs4 g(end - i);
       const std::size_t k = 2 * i;
       const simd::Doubles fk = g.load(fd + k), im = g.spread(d.inv_mass + i);
-      simd::Moved4 m{{}, g.load(vd + k), {}, g.load_singles(d.angular.omega + i), {}};
+      simd::Moved4 m{{}, g.load(vd + k), {}, {}, {}};
       if constexpr (Close) {
         m.v = simd::fma(tau_close * im, fk, m.v);
         corrected(i, g, std::as_const(m.v));
       }
       if constexpr (Open) m.v = simd::fma(tau_open * im, fk, m.v);
       g.store(vd + k, m.v);
-      const simd::Doubles tk = g.load_singles(d.angular.torque + i),
-                          ii = g.load_singles(d.angular.inv_inertia + i);
-      if constexpr (Close) m.w = simd::fma(tau_close * ii, tk, m.w);
-      if constexpr (Open) m.w = simd::fma(tau_open * ii, tk, m.w);
-      g.store_singles(d.angular.omega + i, m.w);
+      if constexpr (R) {
+        const simd::Doubles tk = g.load_singles(d.angular.torque + i),
+                            ii = g.load_singles(d.angular.inv_inertia + i);
+        m.w = g.load_singles(d.angular.omega + i);
+        if constexpr (Close) m.w = simd::fma(tau_close * ii, tk, m.w);
+        if constexpr (Open) m.w = simd::fma(tau_open * ii, tk, m.w);
+        g.store_singles(d.angular.omega + i, m.w);
+      }
       if constexpr (Open) {
         m.s = g.load(sd + k) + pm * m.v;
         g.store(sd + k, m.s);

@@ -37,8 +37,8 @@ struct KickDriftPasses {
 
   /// Whether correct_predict pays (gdem::FusesSteps): in rotating scenes with AVX-512 (native
   /// frictional Verlet, A-0 packing, 2026-12-20: 1.07-1.08x the two passes). Not measured to
-  /// pay where each pass has its hooks fused in (frictionless, and the portable build: 0.94-1.0x
-  /// with the hooks then taken by value).
+  /// pay elsewhere: frictionless with AVX-512 0.975 (2026-12-21); the portable build, where each
+  /// pass has its hooks fused in, 0.94-1.0x with the hooks then taken by value.
   template <bool R>
   static constexpr bool fuses_steps = (simd::transposes && R);
   /// This step's correct and the next step's predict as one pass.
