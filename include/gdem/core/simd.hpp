@@ -261,7 +261,7 @@ struct Pairs4 {
   }
   /// The group's 64-byte records (as store_record's, `out` aligned, one every 8 doubles): disc
   /// l's is a_l, b_l, c0_l, c1_l, d_l, with a, b, d 2-vectors as the group's and c0, c1 singles.
-  /// Ten shuffles for four records where store_record takes five for one.
+  /// Nine shuffles for four records where store_record takes five for one.
   void store_records(const Doubles& a, const Doubles& b, const Doubles& c0, const Doubles& c1,
                      const Doubles& d, double* out) const {
     const __m512d c = _mm512_permutex2var_pd(  // c0_0 c1_0 c0_1 c1_1 ...
