@@ -950,6 +950,9 @@ class Simulation {
     const Vec2* dr;        // rotating scenes whose stepper stores increments
     const double* dtheta;  // (the same)
     DiscRecord* records;
+    // (One disc from the arrays. Where the records alone hold the increments, the stepper's
+    // arrays of them are current only where the driver wrote them itself: the jerk estimate,
+    // the one force evaluation outside the steps that advances the springs.)
     void operator()([[maybe_unused]] std::size_t i) const {
       if constexpr (packed_records) {
         static constexpr double none[2] = {0.0, 0.0};
