@@ -577,7 +577,9 @@ class Simulation {
   // behind the one before it, so that a round reads the state from beyond the caches once
   // instead of once per step. Each level's work on a disc waits only for what that disc's
   // plain step waits for:
-  //  - its predict, for the level before to have corrected it;
+  //  - its predict, for the level before to have corrected it (where the stepper fuses a
+  //    step's correct with the next one's predict, fused_steps, one pass does both: a level
+  //    after the first is predicted as the level before corrects);
   //  - the kernel's chunk of entries, for both ends of all its entries to be predicted
   //    (chunk_reach: the list is sorted by i with i < j, so a prefix maximum of j);
   //  - its correct, for the kernel to have passed its entries as i (its entries as j are
@@ -621,22 +623,33 @@ class Simulation {
     while (waves_[levels - 1].corrected < n) {
       for (std::size_t u = 0; u < levels; ++u) {
         Wave& w = waves_[u];
-        const std::size_t ready = u == 0 ? n : waves_[u - 1].corrected;
-        if (const std::size_t to = std::min(ready, w.predicted + wave_block); to > w.predicted) {
-          const DiscRange block{w.predicted, to};
-          Step::predict(p_, step_data_, dt_, h_inv, pack, block);
-          w.predicted = to;
-          if (search_.needs_rebuild(p_.s, h, block.begin, block.end)) return undo_round();
+        // (a level after the first is predicted by the pass that corrects the level before,
+        // where the stepper fuses the two: fused_steps)
+        if (u == 0 || !fused_steps) {
+          const std::size_t ready = u == 0 ? n : waves_[u - 1].corrected;
+          if (const std::size_t to = std::min(ready, w.predicted + wave_block); to > w.predicted) {
+            const DiscRange block{w.predicted, to};
+            Step::predict(p_, step_data_, dt_, h_inv, pack, block);
+            w.predicted = to;
+            if (search_.needs_rebuild(p_.s, h, block.begin, block.end)) return undo_round();
+          }
         }
         while (w.chunks < chunks && reach[w.chunks] <= w.predicted) ++w.chunks;
         run_kernel_to<true>(w.run, w.chunks * virial_chunk);
         if (w.run.coincident) return undo_round();
         std::size_t d = w.corrected;
         while (d < w.predicted && gather.first_i[d + 1] <= w.run.next) ++d;
-        if (d > w.corrected) {
-          Step::correct(p_, step_data_, dt_, h_inv, gather, DiscRange{w.corrected, d});
-          w.corrected = d;
-        }
+        if (d == w.corrected) continue;
+        const DiscRange block{w.corrected, d};
+        w.corrected = d;
+        if constexpr (fused_steps)
+          if (u + 1 < levels) {  // (this level's correct with the next one's predict)
+            Step::correct_predict(p_, step_data_, dt_, h_inv, gather, NoDiscHook{}, pack, block);
+            waves_[u + 1].predicted = d;
+            if (search_.needs_rebuild(p_.s, h, block.begin, block.end)) return undo_round();
+            continue;
+          }
+        Step::correct(p_, step_data_, dt_, h_inv, gather, block);
       }
     }
     ++wave_counts_.rounds;
