@@ -264,8 +264,8 @@ class Simulation {
   /// a round holds about `levels` times the discs that the list's widest entry spans. 0 or 1:
   /// one step at a time; `automatic` (the default): one at a time below 32768 discs (where the
   /// state is in the caches anyway and a round's bookkeeping costs 3-12 %), and above as many
-  /// as keep about 24000 discs in a round, 2 to 12 (12 at N = 45369 to 80656, 9 at 181476, 6
-  /// at 5·10⁵, 4 at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries
+  /// as keep about 36000 discs in a round, 2 to 12 (12 at N = 45369 to 181476, 10 at 5·10⁵, 6
+  /// at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries
   /// span too much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a
   /// fixed cell and the Verlet list); a team of threads steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
@@ -699,9 +699,12 @@ class Simulation {
   // A-0 packing tiled (frictional Verlet, native build, one CPU of this project's VM: 1 MB
   // L2; docs/performance.md, "Steps in flight"): waves paid from 45369 discs on, not at
   // 20164; the fastest rounds held about 1.6-3.2·10⁴ discs (12 steps at N = 45369 to
-  // 181476, 6 at 5·10⁵ and 10⁶), and 4·10⁴ or more were slower.
+  // 181476, 6 at 5·10⁵ and 10⁶), and 4·10⁴ or more were slower. Since a level's correct and
+  // the next one's predict became one pass (2026-12-21), rounds of 3-3.6·10⁴ discs were the
+  // fastest at 5·10⁵ and 10⁶ too (9-10 and 6 steps: 1.02-1.06x the 7 and 4 that 2.4·10⁴ gave,
+  // Gear too; 12 at 5·10⁵ and 8 at 10⁶ no better).
   static constexpr std::size_t wave_min_discs = 32768;
-  static constexpr std::size_t wave_in_flight = 24000;
+  static constexpr std::size_t wave_in_flight = 36000;
   static constexpr std::size_t wave_max_levels = 12;
   // Rounds run only while the list's last life (the steps between its two latest builds) is
   // at least this many rounds long; otherwise the steps run one by one (a granular gas).
