@@ -700,9 +700,9 @@ class Simulation {
   // L2; docs/performance.md, "Steps in flight"): waves paid from 45369 discs on, not at
   // 20164; the fastest rounds held about 1.6-3.2·10⁴ discs (12 steps at N = 45369 to
   // 181476, 6 at 5·10⁵ and 10⁶), and 4·10⁴ or more were slower. Since a level's correct and
-  // the next one's predict became one pass (2026-12-21), rounds of 3-3.6·10⁴ discs were the
-  // fastest at 5·10⁵ and 10⁶ too (9-10 and 6 steps: 1.02-1.06x the 7 and 4 that 2.4·10⁴ gave,
-  // Gear too; 12 at 5·10⁵ and 8 at 10⁶ no better).
+  // the next one's predict became one pass (2026-12-21), rounds of 3.1-3.6·10⁴ discs were the
+  // fastest at 5·10⁵ and 10⁶ (9-10 and 6 steps: 1.02-1.06x the 7 and 4 that 2.4·10⁴ gave,
+  // Gear too; 12 steps at 5·10⁵ and 8 at 10⁶ no better).
   static constexpr std::size_t wave_min_discs = 32768;
   static constexpr std::size_t wave_in_flight = 36000;
   static constexpr std::size_t wave_max_levels = 12;
