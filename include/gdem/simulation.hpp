@@ -637,19 +637,29 @@ class Simulation {
         while (w.chunks < chunks && reach[w.chunks] <= w.predicted) ++w.chunks;
         run_kernel_to<true>(w.run, w.chunks * virial_chunk);
         if (w.run.coincident) return undo_round();
-        std::size_t d = w.corrected;
-        while (d < w.predicted && gather.first_i[d + 1] <= w.run.next) ++d;
+        // (the discs whose entries as i the kernel has passed: first_i does not decrease)
+        const std::size_t d = std::size_t(
+            std::upper_bound(gather.first_i + w.corrected + 1, gather.first_i + w.predicted + 1,
+                             std::uint32_t(w.run.next)) -
+            (gather.first_i + 1));
         if (d == w.corrected) continue;
         const DiscRange block{w.corrected, d};
         w.corrected = d;
+        // (Every level's force sums from this one loop, ahead of its stepper's pass: the
+        // exits of a disc's loops over its entries, which its entry counts set, are then
+        // predicted from the levels before, which passed the same discs a little earlier.
+        // Inlined in the steppers' passes, the last level's sums were a loop of their own, as
+        // dear as the first level's and 2-3x the others' (instrumented): 1.05-1.12x.)
+        for (std::size_t i = block.begin; i < block.end; ++i) gather(i);
         if constexpr (fused_steps)
           if (u + 1 < levels) {  // (this level's correct with the next one's predict)
-            Step::correct_predict(p_, step_data_, dt_, h_inv, gather, NoDiscHook{}, pack, block);
+            Step::correct_predict(p_, step_data_, dt_, h_inv, NoDiscHook{}, NoDiscHook{}, pack,
+                                  block);
             waves_[u + 1].predicted = d;
             if (search_.needs_rebuild(p_.s, h, block.begin, block.end)) return undo_round();
             continue;
           }
-        Step::correct(p_, step_data_, dt_, h_inv, gather, block);
+        Step::correct(p_, step_data_, dt_, h_inv, NoDiscHook{}, block);
       }
     }
     ++wave_counts_.rounds;
