@@ -638,10 +638,10 @@ class Simulation {
         run_kernel_to<true>(w.run, w.chunks * virial_chunk);
         if (w.run.coincident) return undo_round();
         // (the discs whose entries as i the kernel has passed: first_i does not decrease)
-        const std::size_t d = std::size_t(
-            std::upper_bound(gather.first_i + w.corrected + 1, gather.first_i + w.predicted + 1,
-                             std::uint32_t(w.run.next)) -
-            (gather.first_i + 1));
+        const std::size_t d = std::size_t(std::upper_bound(gather.first_i + w.corrected + 1,
+                                                           gather.first_i + w.predicted + 1,
+                                                           std::uint32_t(w.run.next)) -
+                                          (gather.first_i + 1));
         if (d == w.corrected) continue;
         const DiscRange block{w.corrected, d};
         w.corrected = d;
