@@ -238,8 +238,9 @@ void require_same_run(const Sim& a, const Sim& b) {
 template <class Step, class Law>
 void waves_match_steps(Law law) {
   for (std::size_t levels : {2u, 3u, 8u, 12u}) {  // (12: the automatic choice's most)
-    auto step_by_step = lively_sample<Law, Step>(law);
-    auto waved = lively_sample<Law, Step>(law);
+    // (80 x 64 discs: several of a wave's blocks)
+    auto step_by_step = lively_sample<Law, Step>(law, 80, 64);
+    auto waved = lively_sample<Law, Step>(law, 80, 64);
     waved.set_wavefront(levels);
     // runs of odd lengths: rounds cut short at a run's end, and a run of one step
     for (std::size_t n : {1u, 50u, 7u, 1u, 300u, 400u}) {
@@ -258,7 +259,7 @@ void waves_match_steps(Law law) {
     BOOST_TEST(c.undone > 0u);
     BOOST_TEST(waved.search().candidate_builds() < waved.search().builds());
     BOOST_TEST(waved.pairs().size() > 8u * 128u);
-    BOOST_TEST(waved.particles().size() > 4u * 256u);
+    BOOST_TEST(waved.particles().size() > 4u * decltype(waved)::wave_block);
   }
 }
 

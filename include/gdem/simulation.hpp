@@ -269,6 +269,12 @@ class Simulation {
   /// span too much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a
   /// fixed cell and the Verlet list); a team of threads steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
+  /// Discs per block of a wave: the first level predicts this many at a time, and the levels
+  /// after it follow in steps of about as many. Each visit of a level costs a kernel call, a
+  /// search, a force-sum loop, a pass and a rebuild test, so small blocks pay that often:
+  /// 1024 ran 1.035-1.075x faster than 256 at N = 45369 to 988036 (2048 alike, 4096 slower;
+  /// docs/performance.md, "Waves: larger blocks").
+  static constexpr std::size_t wave_block = 1024;
   void set_wavefront(std::size_t levels) {
     if (levels > 1 && levels != automatic && !wavefronts)
       throw std::invalid_argument(
@@ -702,8 +708,6 @@ class Simulation {
     if constexpr (stores_history) history_ = round_.history;
     return false;
   }
-  // Discs per block of a wave.
-  static constexpr std::size_t wave_block = 256;
   // The automatic choice of steps in flight (set_wavefront): from wave_min_discs discs on, as
   // many as keep about wave_in_flight discs in a round, 2 to wave_max_levels. Measured on the
   // A-0 packing tiled (frictional Verlet, native build, one CPU of this project's VM: 1 MB
@@ -714,7 +718,7 @@ class Simulation {
   // fastest at 5·10⁵ and 10⁶ (9-10 and 6 steps: 1.02-1.06x the 7 and 4 that 2.4·10⁴ gave,
   // Gear too; 12 steps at 5·10⁵ and 8 at 10⁶ no better).
   static constexpr std::size_t wave_min_discs = 32768;
-  static constexpr std::size_t wave_in_flight = 36000;
+  static constexpr std::size_t wave_in_flight = 42000;
   static constexpr std::size_t wave_max_levels = 12;
   // Rounds run only while the list's last life (the steps between its two latest builds) is
   // at least this many rounds long; otherwise the steps run one by one (a granular gas).
