@@ -264,7 +264,7 @@ class Simulation {
   /// a round holds about `levels` times the discs that the list's widest entry spans. 0 or 1:
   /// one step at a time; `automatic` (the default): one at a time below 32768 discs (where the
   /// state is in the caches anyway and a round's bookkeeping costs 3-12 %), and above as many
-  /// as keep about 36000 discs in a round, 2 to 12 (12 at N = 45369 to 181476, 10 at 5·10⁵, 6
+  /// as keep about 42000 discs in a round, 2 to 12 (12 at N = 45369 to 181476, 10 at 5·10⁵, 6
   /// at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries
   /// span too much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a
   /// fixed cell and the Verlet list); a team of threads steps one at a time.
@@ -272,8 +272,8 @@ class Simulation {
   /// Discs per block of a wave: the first level predicts this many at a time, and the levels
   /// after it follow in steps of about as many. Each visit of a level costs a kernel call, a
   /// search, a force-sum loop, a pass and a rebuild test, so small blocks pay that often:
-  /// 1024 ran 1.035-1.075x faster than 256 at N = 45369 to 988036 (2048 alike, 4096 slower;
-  /// docs/performance.md, "Waves: larger blocks").
+  /// 1024 ran 1.04-1.07x faster than 256 from N = 45369 to 988036, Gear and frictionless
+  /// 1.03-1.11x (2048 alike, 4096 slower; docs/performance.md, "Waves: larger blocks").
   static constexpr std::size_t wave_block = 1024;
   void set_wavefront(std::size_t levels) {
     if (levels > 1 && levels != automatic && !wavefronts)
@@ -716,7 +716,9 @@ class Simulation {
   // 181476, 6 at 5·10⁵ and 10⁶), and 4·10⁴ or more were slower. Since a level's correct and
   // the next one's predict became one pass (2026-12-21), rounds of 3.1-3.6·10⁴ discs were the
   // fastest at 5·10⁵ and 10⁶ (9-10 and 6 steps: 1.02-1.06x the 7 and 4 that 2.4·10⁴ gave,
-  // Gear too; 12 steps at 5·10⁵ and 8 at 10⁶ no better).
+  // Gear too; 12 steps at 5·10⁵ and 8 at 10⁶ no better). With blocks of 1024 discs (was 256)
+  // a level trails the one before by about 770 discs more, so rounds of 42000 keep those
+  // steps; 36000 chose 8 and 5 there, slower than 10 and 6 with the same blocks.
   static constexpr std::size_t wave_min_discs = 32768;
   static constexpr std::size_t wave_in_flight = 42000;
   static constexpr std::size_t wave_max_levels = 12;
