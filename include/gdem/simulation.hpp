@@ -261,13 +261,13 @@ class Simulation {
   /// from memory once per round rather than once per step (steps_in_waves). The trajectory is
   /// the same bit for bit. It pays once the state outgrows the caches and the discs are in
   /// spatial order (each disc's neighbours near it in the arrays: protocol::spatial_order):
-  /// a round holds about `levels` times the discs that the list's widest entry spans. 0 or 1:
-  /// one step at a time; `automatic` (the default): one at a time below 32768 discs (where the
-  /// state is in the caches anyway and a round's bookkeeping costs 3-12 %), and above as many
-  /// as keep about 42000 discs in a round, 2 to 12 (12 at N = 45369 to 181476, 10 at 5·10⁵, 6
-  /// at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries
-  /// span too much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a
-  /// fixed cell and the Verlet list); a team of threads steps one at a time.
+  /// a round holds about `levels` times the discs that the list's widest entry and a block
+  /// (wave_block) span. 0 or 1: one step at a time; `automatic` (the default): one at a time below
+  /// 32768 discs (where the state is in the caches anyway and a round's bookkeeping costs 3-12 %),
+  /// and above as many as keep about 42000 discs in a round, 2 to 12 (12 at N = 45369 to 181476, 10
+  /// at 5·10⁵, 6 at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries span
+  /// too much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a fixed cell
+  /// and the Verlet list); a team of threads steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
   /// Discs per block of a wave: the first level predicts this many at a time, and the levels
   /// after it follow in steps of about as many. Each visit of a level costs a kernel call, a
