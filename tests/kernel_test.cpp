@@ -258,7 +258,7 @@ void waves_match_steps(Law law) {
     BOOST_TEST(c.rounds > 5u);
     BOOST_TEST(c.undone > 0u);
     BOOST_TEST(waved.search().candidate_builds() < waved.search().builds());
-    BOOST_TEST(waved.pairs().size() > 8u * 128u);
+    BOOST_TEST(waved.pairs().size() > 8u * decltype(waved)::virial_chunk);
     BOOST_TEST(waved.particles().size() > 4u * decltype(waved)::wave_block);
   }
 }

@@ -275,6 +275,13 @@ class Simulation {
   /// 1024 ran 1.04-1.07x faster than 256 from N = 45369 to 988036, Gear and frictionless
   /// 1.03-1.11x (2048 alike, 4096 slower; docs/performance.md, "Waves: larger blocks").
   static constexpr std::size_t wave_block = 1024;
+  /// Entries per chunk of the pair list whose virial is summed on its own (a few groups of
+  /// lanes). A team's blocks of the list (entry_split) are whole chunks: every entry is then
+  /// evaluated in the same lane group, or the same scalar tail, as by one thread (with
+  /// AVX-512 a lane's 1/sqrt is not the scalar one), and every chunk's virial is summed whole
+  /// by one thread. A chunk is also the finest balance, and the unit a wave's kernel waits on.
+  static constexpr std::size_t virial_chunk = 128;
+  static_assert(virial_chunk % simd::width == 0);
   void set_wavefront(std::size_t levels) {
     if (levels > 1 && levels != automatic && !wavefronts)
       throw std::invalid_argument(
@@ -778,14 +785,6 @@ class Simulation {
     const auto unit = [](double x) { return x == -1.0 || x == 0.0 || x == 1.0; };
     return unit(sh.x()) && unit(sh.y());
   }
-
-  // Entries per chunk of the pair list whose virial is summed on its own (a few groups of
-  // lanes). A team's blocks of the list (entry_split_) are whole chunks: every entry is then
-  // evaluated in the same lane group, or the same scalar tail, as by one thread (with
-  // AVX-512 a lane's 1/sqrt is not the scalar one), and every chunk's virial is summed whole
-  // by one thread. A chunk is also the finest balance.
-  static constexpr std::size_t virial_chunk = 128;
-  static_assert(virial_chunk % simd::width == 0);
 
   // A force evaluation by every thread of a team (or by the one thread alone). Thread t
   // evaluates its block of the pair list (entry_split_), storing each pair's force (and

@@ -1,6 +1,13 @@
 // Stability limits: the critical time step of each integrator on the stiffest smooth mode
 // of a pre-compressed periodic chain, against theory where there is one.
 #define BOOST_TEST_MODULE stability
+// GCC 12 with -march=native (AVX-512) warns, about 200 times, that Eigen's vector reductions in
+// the eigensolver may use an uninitialised value: `_mm256_undefined_pd()`, the deliberately
+// undefined pass-through operand of an intrinsic whose all-ones mask never reads it. A false
+// positive in system headers, silenced before the first include of <immintrin.h>, in this file.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <boost/test/unit_test.hpp>
 
 #include <cmath>
