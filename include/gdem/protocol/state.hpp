@@ -105,16 +105,32 @@ inline State renumbered(const State& st, const std::vector<std::uint32_t>& perm)
   return t;
 }
 
-/// The order that puts discs near in space near in memory: rows of cells about one mean
-/// diameter high, each row's cells along x, discs in a cell in their present order. The rows
-/// are taken folded, 0, R-1, 1, R-2, 2, ..., so that rows next to each other in the cell,
-/// the first and the last (across the periodic boundary) too, are at most two rows apart in
-/// memory; every other row is reversed, so the path through the cell is continuous. Every
-/// pair of neighbours is then within a few rows' discs of each other in the arrays (no pair
-/// spans the arrays, which one thread's waves rely on: Simulation::set_wavefront), the
-/// contact kernel finds a disc's neighbours in cache, and a team of threads (static blocks
-/// of discs and of the pair list) shares only the discs at its blocks' edges. Idempotent: a
-/// sorted state sorts to itself.
+/// Discs from which a sample outgrows the caches of a core here (the A-0 packing: about 300
+/// bytes a disc, 13.6 MB at N = 45369), as Simulation's waves start at.
+inline constexpr std::size_t large_sample = 32768;
+/// The rows' height in mean diameters for n discs. Measured on the A-0 packing tiled
+/// (docs/performance.md, "The spatial order's rows"): from N = 45369 to 988036, rows 0.6 of a
+/// mean diameter high ran 1.08-1.19x faster than one diameter with waves, 0.99-1.49x one step
+/// at a time and 1.02-1.35x on two threads, and the waves' lag (the widest entry) fell so that
+/// the automatic choice took 11 steps in flight at N = 504100 and 8 at 988036 (8 and 6
+/// before); at N = 5041 they ran 0.973-0.978x as fast, and at 20164 alike. Other heights moved
+/// the cost erratically one step at a time (0.75 of a diameter: 1.42x at N = 45369, 0.84x at
+/// 181476 and 988036), which is not understood: the two heights here are the measured ones,
+/// not a rule.
+inline double row_height(std::size_t n) {
+  return n < large_sample ? 1.0 : 0.6;
+}
+
+/// The order that puts discs near in space near in memory: rows of square cells row_height
+/// mean diameters high (one; 0.6 in large samples), each row's cells along x, discs in a cell
+/// in their present order. The rows are taken folded, 0, R-1, 1, R-2, 2, ..., so that rows next
+/// to each other in the cell, the first and the last (across the periodic boundary) too, are
+/// two rows apart in memory; every other row is reversed, so the path through the cell is
+/// continuous. Every pair of neighbours is then within a few rows' discs of each other in the
+/// arrays (no pair spans the arrays, which one thread's waves rely on:
+/// Simulation::set_wavefront), the contact kernel finds a disc's neighbours in cache, and a
+/// team of threads (static blocks of discs and of the pair list) shares only the discs at its
+/// blocks' edges. Idempotent: a sorted state sorts to itself.
 inline std::vector<std::uint32_t> spatial_order(const State& st) {
   const std::size_t n = st.size();
   std::vector<std::uint32_t> perm(n);
@@ -122,7 +138,7 @@ inline std::vector<std::uint32_t> spatial_order(const State& st) {
   if (n == 0) return perm;
   double mean_r = 0.0;
   for (double r : st.radius) mean_r += r;
-  const double d = 2.0 * mean_r / double(n);
+  const double d = row_height(n) * 2.0 * mean_r / double(n);
   if (!(d > 0.0)) return perm;  // zero radii: no length to sort by, the order is kept
   // the cell's height and width across (|h e_y| component, area / height)
   const double height = std::abs(st.h(1, 1)), width = std::abs(st.h.determinant()) / height;
