@@ -328,6 +328,48 @@ BOOST_AUTO_TEST_CASE(spatial_order_renumbers_discs_and_springs_together) {
   }
 }
 
+BOOST_AUTO_TEST_CASE(spatial_order_of_a_large_sample_is_idempotent) {
+  // From protocol::large_sample discs on the rows are shorter (row_height): the sort must
+  // still be a permutation that leaves its own result in place, and keep neighbours near.
+  const int side = 190;  // (36100 discs, a jittered lattice in random order)
+  BOOST_TEST_REQUIRE(std::size_t(side * side) >= protocol::large_sample);
+  BOOST_TEST(protocol::row_height(std::size_t(side * side)) < protocol::row_height(5041));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  protocol::State st;
+  st.density = 1.0;
+  st.h << side, 0.0, 0.0, side;
+  for (int r = 0; r < side; ++r)
+    for (int c = 0; c < side; ++c) {
+      st.s.push_back(Vec2((c + 0.5 + u(rng)) / side, (r + 0.5 + u(rng)) / side));
+      st.radius.push_back(0.52);
+      st.v.push_back(Vec2::Zero());
+      st.omega.push_back(0.0);
+    }
+  std::vector<std::uint32_t> shuffle(st.size());
+  for (std::size_t k = 0; k < shuffle.size(); ++k) shuffle[k] = std::uint32_t(k);
+  std::shuffle(shuffle.begin(), shuffle.end(), rng);
+  const protocol::State mixed = protocol::renumbered(st, shuffle);
+  const auto sorted = protocol::renumbered(mixed, protocol::spatial_order(mixed));
+  const auto again = protocol::spatial_order(sorted);
+  for (std::size_t k = 0; k < again.size(); ++k) BOOST_TEST_REQUIRE(again[k] == k);
+  // A pair within a diameter and a skin (1.14) crosses at most two boundaries of rows 0.624
+  // high, so it is at most four rows apart in memory (the fold puts neighbouring rows two
+  // apart) and a row more across the periodic boundary in x: under six rows' discs (119 a
+  // row). (Rows one diameter high hold 198 here and pairs span about three of them: in this
+  // lattice of equal discs the shorter rows leave the widest entry as it was, 640 against
+  // 626, where in the A-0 packing they shortened it by a quarter.)
+  const double row = protocol::row_height(sorted.size()) * 2.0 * 0.52;
+  const double per_row = double(sorted.size()) / std::floor(side / row);
+  PairList list;
+  search::VerletList(0.1).build(sorted.s, sorted.radius, sorted.h, list);
+  BOOST_TEST_REQUIRE(list.size() > sorted.size());
+  std::uint32_t widest = 0;
+  for (std::size_t k = 0; k < list.size(); ++k) widest = std::max(widest, list.j[k] - list.i[k]);
+  BOOST_TEST_MESSAGE("widest entry " << widest << ", " << per_row << " discs a row");
+  BOOST_TEST(double(widest) < 6.0 * per_row);
+}
+
 BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
   const auto out = std::filesystem::temp_directory_path() / "gdem-protocol-test";
   std::filesystem::remove_all(out);
