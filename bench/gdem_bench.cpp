@@ -252,12 +252,9 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
   const auto c = measure::coordination(sim);
   nlohmann::json inner = nullptr;  // (the Verlet list's: the skin of the list it evaluates)
   if constexpr (requires { sim.search().inner_skin(); }) inner = sim.search().inner_skin();
-  std::uint32_t widest = 0;  // (the discs the list's widest entry spans in the arrays, j - i)
-  for (std::size_t k = 0; k < sim.pairs().size(); ++k)
-    widest = std::max(widest, sim.pairs().j[k] - sim.pairs().i[k]);
   return {{"particle_steps_per_second", double(o.steps) * double(st.size()) / wall},
           {"list_entries", sim.pairs().size()},
-          {"widest_entry", widest},
+          {"widest_entry", sim.widest_entry()},
           {"inner_skin", inner},
           {"steps", o.steps},
           {"segments", o.segments},

@@ -296,10 +296,11 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
   // Above, as many as keep a round's discs in the caches: each step trails the one before by
   // the list's widest entry, so fewer steps where rows of the spatial order are longer, and
   // none at all where the entries span the arrays (a mixed order).
-  const auto widest = [](const auto& s) {
+  const auto widest = [](const auto& s) {  // (checked against the list itself)
     std::uint32_t w = 0;
     for (std::size_t k = 0; k < s.pairs().size(); ++k)
       w = std::max(w, s.pairs().j[k] - s.pairs().i[k]);
+    BOOST_TEST(s.widest_entry() == w);
     return w;
   };
   const auto square = lively_sample<Law, Step>(frictional(), 200, 200, true, 0.05);

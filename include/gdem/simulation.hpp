@@ -222,6 +222,9 @@ class Simulation {
   Search& search() { return search_; }
   const Search& search() const { return search_; }
   const PairList& pairs() const { return pairs_; }
+  /// The most discs an entry of the pair list spans in the arrays (j - i, from the list's
+  /// latest build): what a wave's step trails the one before by, with a block.
+  std::uint32_t widest_entry() const { return gather_.widest; }
   const HistoryStore& history() const { return history_; }
   typename Step::template Data<rotating>& stepper_data() { return step_data_; }
   double dt() const { return dt_; }
