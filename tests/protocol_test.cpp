@@ -329,10 +329,10 @@ BOOST_AUTO_TEST_CASE(spatial_order_renumbers_discs_and_springs_together) {
 }
 
 BOOST_AUTO_TEST_CASE(spatial_order_of_a_large_sample_is_idempotent) {
-  // From protocol::large_sample discs on the rows are shorter (row_height): the sort must
+  // From gdem::large_sample discs on the rows are shorter (row_height): the sort must
   // still be a permutation that leaves its own result in place, and keep neighbours near.
   const int side = 190;  // (36100 discs, a jittered lattice in random order)
-  BOOST_TEST_REQUIRE(std::size_t(side * side) >= protocol::large_sample);
+  BOOST_TEST_REQUIRE(std::size_t(side * side) >= gdem::large_sample);
   BOOST_TEST(protocol::row_height(std::size_t(side * side)) < protocol::row_height(5041));
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-0.2, 0.2);

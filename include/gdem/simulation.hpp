@@ -266,11 +266,11 @@ class Simulation {
   /// spatial order (each disc's neighbours near it in the arrays: protocol::spatial_order):
   /// a round holds about `levels` times the discs that the list's widest entry and a block
   /// (wave_block) span. 0 or 1: one step at a time; `automatic` (the default): one at a time below
-  /// 32768 discs (where the state is in the caches anyway and a round's bookkeeping costs 3-12 %),
-  /// and above as many as keep about 42000 discs in a round, 2 to 12 (12 at N = 45369 to 181476, 10
-  /// at 5·10⁵, 6 at 10⁶ in the A-0 packing tiled), or one at a time where the list's entries span
-  /// too much of the arrays (a mixed order): README, Scaling. Only where `wavefronts` (a fixed cell
-  /// and the Verlet list); a team of threads steps one at a time.
+  /// gdem::large_sample discs (where the state is in the caches anyway and a round's bookkeeping
+  /// costs 3-12 %), and above as many as keep about 42000 discs in a round, 2 to 12 (12 at N =
+  /// 45369 to 181476, 11 at 5·10⁵, 8 at 10⁶ in the A-0 packing tiled), or one at a time where the
+  /// list's entries span too much of the arrays (a mixed order): README, Scaling. Only where
+  /// `wavefronts` (a fixed cell and the Verlet list); a team of threads steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
   /// Discs per block of a wave: the first level predicts this many at a time, and the levels
   /// after it follow in steps of about as many. Each visit of a level costs a kernel call, a
@@ -297,7 +297,7 @@ class Simulation {
   std::size_t wave_levels() const {
     if (!wavefronts) return 1;
     if (wave_setting_ == automatic) {
-      if (p_.size() < wave_min_discs) return 1;
+      if (p_.size() < large_sample) return 1;
       // (each step trails the one before by about the list's widest entry and a block; a
       // list whose entries span much of the arrays leaves no room: one at a time)
       const std::size_t levels = wave_in_flight / (gather_.widest + wave_block);
@@ -718,7 +718,7 @@ class Simulation {
     if constexpr (stores_history) history_ = round_.history;
     return false;
   }
-  // The automatic choice of steps in flight (set_wavefront): from wave_min_discs discs on, as
+  // The automatic choice of steps in flight (set_wavefront): from gdem::large_sample discs on, as
   // many as keep about wave_in_flight discs in a round, 2 to wave_max_levels. Measured on the
   // A-0 packing tiled (frictional Verlet, native build, one CPU of this project's VM: 1 MB
   // L2; docs/performance.md, "Steps in flight"): waves paid from 45369 discs on, not at
@@ -729,7 +729,6 @@ class Simulation {
   // Gear too; 12 steps at 5·10⁵ and 8 at 10⁶ no better). With blocks of 1024 discs (was 256)
   // a level trails the one before by about 770 discs more, so rounds of 42000 keep those
   // steps; 36000 chose 8 and 5 there, slower than 10 and 6 with the same blocks.
-  static constexpr std::size_t wave_min_discs = 32768;
   static constexpr std::size_t wave_in_flight = 42000;
   static constexpr std::size_t wave_max_levels = 12;
   // Rounds run only while the list's last life (the steps between its two latest builds) is

@@ -12,6 +12,12 @@
 
 namespace gdem {
 
+/// Discs from which a sample outgrows the caches of a core here (about 450 bytes a disc with
+/// its list entries: 20 MB at N = 45369). The one threshold of the large-sample rules: the
+/// spatial order's shorter rows (protocol::row_height) and the automatic choice of waves
+/// (Simulation::wave_levels) start there.
+inline constexpr std::size_t large_sample = 32768;
+
 /// Angular state of the discs. Empty unless the contact law produces torques: a frictionless
 /// scene carries no spin, no torque and no moment of inertia.
 template <bool Rotating>

@@ -105,16 +105,13 @@ inline State renumbered(const State& st, const std::vector<std::uint32_t>& perm)
   return t;
 }
 
-/// Discs from which a sample outgrows the caches of a core here (about 450 bytes a disc with
-/// its list entries: 20 MB at N = 45369), where Simulation's waves start too.
-inline constexpr std::size_t large_sample = 32768;
-/// The rows' height in mean diameters for n discs. Measured on the A-0 packing tiled
-/// (docs/performance.md, "The spatial order's rows"): from N = 45369 to 988036, rows 0.6 of a
-/// mean diameter high ran 1.08-1.19x faster than one diameter with waves, 0.99-1.49x one step
-/// at a time and 1.02-1.35x on two threads (N = 504100, 80656), and the waves' lag (the widest
-/// entry) fell by a quarter, so that the automatic choice took 11 steps in flight at
-/// N = 504100 and 8 at 988036 (8 and 6 before); at N = 5041 they ran 0.973-0.978x as fast,
-/// and at 20164 alike. Other heights moved the cost erratically one step at a time (0.75 of a
+/// The rows' height in mean diameters for n discs (shorter from gdem::large_sample on). Measured on
+/// the A-0 packing tiled (docs/performance.md, "The spatial order's rows"): from N = 45369 to
+/// 988036, rows 0.6 of a mean diameter high ran 1.08-1.19x faster than one diameter with waves,
+/// 0.99-1.49x one step at a time and 1.02-1.35x on two threads (N = 504100, 80656), and the waves'
+/// lag (the widest entry) fell by a quarter, so that the automatic choice took 11 steps in flight
+/// at N = 504100 and 8 at 988036 (8 and 6 before); at N = 5041 they ran 0.973-0.978x as fast, and
+/// at 20164 alike. Other heights moved the cost erratically one step at a time (0.75 of a
 /// diameter: 1.42x at N = 45369, 0.84x at 181476 and 988036), which is not understood: the
 /// two heights here are the measured ones, not a rule.
 inline double row_height(std::size_t n) {
