@@ -49,6 +49,13 @@ BOOST_AUTO_TEST_CASE(a_valid_protocol_parses_with_its_defaults) {
   auto doc = minimal();
   doc["neighbour_search"] = {{"type", "verlet"}, {"skin", 0.04}, {"inner_skin", 0.01}};
   BOOST_TEST(protocol::parse_protocol(doc, ".").inner_skin == 0.01);
+  // a save stage's defaults name files of their own, not the run's outputs
+  doc = minimal();
+  doc["stages"].push_back({{"type", "save"}});
+  doc["stages"].push_back({{"type", "save"}, {"format", "lammps"}});
+  const auto saves = protocol::parse_protocol(doc, ".").stages;
+  BOOST_TEST(std::get<protocol::SaveStage>(saves[3].spec).file == "saved.json");
+  BOOST_TEST(std::get<protocol::SaveStage>(saves[4].spec).file == "state.data");
 }
 
 BOOST_AUTO_TEST_CASE(unknown_keys_are_errors_naming_their_path) {
@@ -86,6 +93,10 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
       {"/stages/1/name", "..", "$.stages[1].name", "must be letters"},
       {"/neighbour_search/inner_skin", 0.05, "$.neighbour_search.inner_skin", "must be <= 0.025"},
       {"/neighbour_search/inner_skin", 0, "$.neighbour_search.inner_skin", "must be > 0"},
+      {"/stages/1",
+       {{"type", "save"}, {"file", "state.json"}},
+       "$.stages[1].file",
+       "other than the run's own outputs"},
   };
   for (const auto& c : cases) {
     auto doc = minimal();

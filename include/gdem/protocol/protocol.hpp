@@ -92,7 +92,9 @@ struct ShearStage {
   double record_every = 1e-3;  ///< strain between two rows of the time series
 };
 struct SaveStage {
-  std::string file = "state.json";
+  /// the file in the run's directory (not one of its own outputs: state.json is the final
+  /// state's, which every run writes anyway)
+  std::string file = "saved.json";
   std::string format = "gdem";  ///< "gdem" (JSON state) or "lammps" (data file, "state.data")
 };
 
