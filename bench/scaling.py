@@ -18,7 +18,8 @@ the library's own choice at each N (Simulation::set_wavefront; 1, one at a time,
 with the steps in flight it chose. Several: one set of columns each, in the same rounds.
 Usage: scaling.py --state FILE [--bench build/bench/gdem-bench] [--tiles 1,2,4,8,16,32]
                   [--runs 3] [--particle-steps 3e7] [--csv FILE] [--law frictional]
-                  [--team 2 | --wavefront 4,auto]"""
+                  [--integrator velocity_verlet] [--team 2 | --wavefront 4,auto]
+(--law and --integrator as gdem-bench's: the study's own integrator is gear3.)"""
 import argparse
 import csv
 import json
@@ -40,6 +41,7 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--particle-steps", type=float, default=3e7)
     ap.add_argument("--law", default="frictional")
+    ap.add_argument("--integrator", default="velocity_verlet")
     ap.add_argument("--csv")
     ap.add_argument("--team", type=int, default=0, help="threads of a team to compare (0: none)")
     ap.add_argument("--wavefront", default="",
@@ -60,7 +62,8 @@ def main():
 
     def bench(k, order, steps, cpu=None, threads=1, wavefront=0):
         r = subprocess.run([a.bench, "--state", a.state, "--tile", str(k), "--order", order,
-                            "--steps", str(steps), "--law", a.law, "--threads", str(threads),
+                            "--steps", str(steps), "--law", a.law, "--integrator", a.integrator,
+                            "--threads", str(threads),
                             "--wavefront", str(wavefront)],
                            capture_output=True, text=True,
                            preexec_fn=None if cpu is None else
