@@ -110,10 +110,10 @@ inline State renumbered(const State& st, const std::vector<std::uint32_t>& perm)
 /// 988036, rows 0.6 of a mean diameter high ran 1.08-1.19x faster than one diameter with waves,
 /// 0.99-1.49x one step at a time and 1.02-1.35x on two threads (N = 504100, 80656), and the waves'
 /// lag (the widest entry) fell by a quarter, so that the automatic choice took 11 steps in flight
-/// at N = 504100 and 8 at 988036 (8 and 6 before); at N = 5041 they ran 0.973-0.978x as fast, and
-/// at 20164 alike. Other heights moved the cost erratically one step at a time (0.75 of a
-/// diameter: 1.42x at N = 45369, 0.84x at 181476 and 988036), which is not understood: the
-/// two heights here are the measured ones, not a rule.
+/// at N = 504100 and 8 at 988036 (8 and 6 with the rows one diameter high, in the same A/B runs);
+/// at N = 5041 they ran 0.973-0.978x as fast, and at 20164 alike. Other heights moved the cost
+/// erratically one step at a time (0.75 of a diameter: 1.42x at N = 45369, 0.84x at 181476 and
+/// 988036), which is not understood: the two heights here are the measured ones, not a rule.
 inline double row_height(std::size_t n) {
   return n < large_sample ? 1.0 : 0.6;
 }
