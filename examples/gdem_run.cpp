@@ -1,4 +1,6 @@
 // gdem-run: runs a JSON protocol (docs/protocol.md) and writes its results to a directory.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -35,7 +37,7 @@ int main(int argc, char** argv) {
     const std::string a = argv[k];
     if (a == "--help" || a == "-h") usage("gdem-run");
     if (a == "--out" || a == "--resume") {
-      if (++k >= argc) usage((a + " needs a directory").c_str());
+      if (++k >= argc || argv[k][0] == '\0') usage((a + " needs a directory").c_str());
       if (!out.empty()) usage("give one of --out and --resume, once");
       out = argv[k];
       resume = a == "--resume";
@@ -66,8 +68,8 @@ int main(int argc, char** argv) {
                      out.c_str());
         return 0;
       }
+      protocol_file = protocol::checkpoint_path(out);  // (what errors below name)
       checkpoint = protocol::read_checkpoint(out);
-      protocol_file = protocol::checkpoint_path(out);
       const auto& base = checkpoint["base_dir"];
       if (!base.is_string()) throw io::InputError("$.base_dir", "must be a string");
       p = protocol::parse_protocol(checkpoint["protocol"], base.get<std::string>(), out);
@@ -81,12 +83,21 @@ int main(int argc, char** argv) {
     if (p.particles.from && !resume) {
       double r_max = 0.0;
       for (double r : initial.radius) r_max = std::max(r_max, r);
+      const char* const source_key =
+          p.particles.after.empty() ? "$.particles.from" : "$.particles.after";
       try {
         require_exact_minimum_image(initial.h, 2.0 * r_max + p.skin);
       } catch (const std::invalid_argument& e) {
-        throw io::InputError(p.particles.after.empty() ? "$.particles.from" : "$.particles.after",
-                             e.what());
+        throw io::InputError(source_key, e.what());
       }
+      double r_min = r_max;
+      for (double r : initial.radius) r_min = std::min(r_min, r);
+      const double dt =
+          p.dt_factor * std::sqrt(initial.density * gdem::pi * r_min * r_min / p.model.kn());
+      if (!(dt > 0.0 && std::isfinite(dt)))
+        throw io::InputError(
+            source_key, "its smallest disc (radius " + io::JsonObject::num(r_min) +
+                            ") and kN give no time step (dt = " + io::JsonObject::num(dt) + ")");
     }
   } catch (const io::InputError& e) {
     std::fprintf(stderr, "gdem-run: error in %s: %s\n", protocol_file.c_str(), e.what());

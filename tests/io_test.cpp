@@ -2,12 +2,15 @@
 #define BOOST_TEST_MODULE io
 #include <boost/test/unit_test.hpp>
 
+#include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "gdem/catalogue.hpp"
 #include "gdem/io/vtk.hpp"
 #include "gdem/measure/disc_stress.hpp"
 #include "gdem/protocol/lammps_data.hpp"
+#include "gdem/protocol/state_file.hpp"
 #include "support.hpp"
 
 using namespace gdem;
@@ -126,6 +129,35 @@ BOOST_AUTO_TEST_CASE(bad_lammps_data_is_refused_with_file_and_line) {
   expect_error(
       "title\n\n78020106 atoms\n0 4 xlo xhi\n0 4 ylo yhi\n\nAtoms # sphere\n\n1 1 1 1 0 0 0\n",
       "test.data", "lines follow the header");  // (nothing allocated for 7.8e7)
+  // two discs at one place (here across the periodic boundary: x = 0 and x = 4)
+  expect_error(head + "1 1 1 1 0 1 0\n2 1 1 1 4 1 0\n", "test.data: Atoms",
+               "atom ids 1 and 2 are at the same place");
+  // (LAMMPS takes any blanks between a header line's words)
+  BOOST_TEST(parse("title\n\n1 atoms\n0 4\txlo \t xhi\n0 4 ylo yhi\n\nAtoms # sphere\n\n"
+                   "1 1 1 1 1 1 0\n")
+                 .h(0, 0) == 4.0);
+}
+
+BOOST_AUTO_TEST_CASE(state_files_are_told_apart_and_read_only_as_files) {
+  const auto dir = std::filesystem::temp_directory_path() / "gdem-io-test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir / "a-directory.json");
+  // a LAMMPS data file whose title line starts as JSON would
+  const std::string data =
+      "{ a title }\n\n1 atoms\n0 4 xlo xhi\n0 4 ylo yhi\n\nAtoms # sphere\n\n1 1 1 1 1 1 0\n";
+  std::ofstream(dir / "braced.data") << data;
+  BOOST_TEST(protocol::read_state(dir / "braced.data").size() == 1u);
+  std::ofstream(dir / "broken.json") << data;  // (named as JSON: read as JSON only)
+  BOOST_CHECK_THROW(protocol::read_state(dir / "broken.json"), io::InputError);
+  try {
+    protocol::read_state(dir / "a-directory.json");
+    BOOST_ERROR("a directory was read as a state file");
+  } catch (const io::InputError& e) {
+    BOOST_TEST(std::string(e.what()).find("not a regular file") != std::string::npos, e.what());
+  }
+  BOOST_CHECK_THROW(io::read_json_file((dir / "a-directory.json").string(), "protocol file"),
+                    io::InputError);
+  std::filesystem::remove_all(dir);
 }
 
 BOOST_AUTO_TEST_CASE(vtk_snapshots_hold_every_disc_and_contact) {

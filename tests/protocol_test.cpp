@@ -97,6 +97,10 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
        {{"type", "save"}, {"file", "state.json"}},
        "$.stages[1].file",
        "other than the run's own outputs"},
+      {"/stages/1/energy", 20, "$.stages[1].energy", "must be below max_kinetic_energy (10)"},
+      {"/stages/1/name", std::string(129, 'a'), "$.stages[1].name", "(at most 128)"},
+      {"/model", {{"kappa", 1e300}, {"sigma0", 1e300}}, "$.model.kappa", "not a usable number"},
+      {"/particles", {{"after", ".."}}, "$.particles.after", "must name a sibling run"},
   };
   for (const auto& c : cases) {
     auto doc = minimal();
@@ -205,6 +209,15 @@ BOOST_AUTO_TEST_CASE(bad_state_files_are_errors_naming_their_path) {
   doc = protocol::to_json(st);
   doc["h"] = json::parse("[[1, 0], [0, -1]]");  // inverted cell
   BOOST_CHECK_THROW(protocol::state_from_json(doc, "$"), io::InputError);
+  doc = protocol::to_json(st);
+  doc["discs"]["s"][0] = json::parse("[-0.5, 0.5]");  // disc 1's place, one cell over
+  try {
+    protocol::state_from_json(doc, "$");
+    BOOST_FAIL("two discs at one place were accepted");
+  } catch (const io::InputError& e) {
+    BOOST_TEST(e.path() == "$.discs.s");
+    BOOST_TEST(std::string(e.what()).find("discs 0 and 1") != std::string::npos, e.what());
+  }
 }
 
 namespace {
@@ -419,7 +432,7 @@ BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
 namespace {
 // Runs a protocol that must blow up; returns the message, after checking that the run
 // stopped and left a last good state of its 100 discs.
-std::string blow_up_message(const char* protocol_text, const char* dir) {
+std::string blow_up_message(const std::string& protocol_text, const char* dir) {
   const auto out = std::filesystem::temp_directory_path() / dir;
   std::filesystem::remove_all(out);
   std::filesystem::create_directories(out);
@@ -467,12 +480,25 @@ BOOST_AUTO_TEST_CASE(a_threaded_protocol_repeats_bit_for_bit) {
 }
 
 BOOST_AUTO_TEST_CASE(a_kinetic_energy_runaway_stops_the_run_naming_step_and_disc) {
-  // The shaker injects 0.1 sigma0 d^2 per disc; a limit below it must fire and say where.
-  const auto what = blow_up_message(R"({"particles": {"count": 100}, "max_kinetic_energy": 0.05,
-      "stages": [{"type": "lattice"}, {"type": "shake", "diameters": 1}]})",
+  // A sparse lattice of 100 discs moving at speed 1 (0.39 sigma0 d^2 per disc): a compression
+  // from it with a limit of 0.05 must stop at the first check and say where. (A shaking
+  // stage's own energy at or above the limit is refused when the protocol is read.)
+  protocol::State st;
+  st.h = 10.0 * Mat2::Identity();
+  for (int k = 0; k < 100; ++k) {
+    st.radius.push_back(0.2);
+    st.s.emplace_back(0.05 + 0.1 * (k % 10), 0.05 + 0.1 * (k / 10));
+    st.v.emplace_back(k % 2 ? 1.0 : -1.0, 0.0);
+    st.omega.push_back(0.0);
+  }
+  const auto state = std::filesystem::temp_directory_path() / "gdem-runaway-state.json";
+  protocol::write_state(state, st);
+  const auto what = blow_up_message(R"({"particles": {"from": ")" + state.string() +
+                                        R"("}, "max_kinetic_energy": 0.05,
+      "stages": [{"type": "compress", "name": "squeeze"}]})",
                                     "gdem-runaway-test");
   for (const char* part :
-       {"stage 'shake'", "kinetic-energy runaway at step 100", "max_kinetic_energy = 0.05",
+       {"stage 'squeeze'", "kinetic-energy runaway at step", "max_kinetic_energy = 0.05",
         "fastest disc", "lower dt_factor", "last_good_state.json"})
     BOOST_TEST(what.find(part) != std::string::npos, part);
 }

@@ -21,4 +21,20 @@ check bad_kappa "{$ok, \"model\": {\"kappa\": -1}, \"stages\": [{\"type\": \"lat
 check not_json "{$ok, \"stages\": [" 'not valid JSON'
 check missing_state '{"particles": {"from": "nowhere.json"}, "stages": [{"type": "compress"}]}' 'cannot open the state file'
 check radius "{\"particles\": {\"count\": 16, \"diameter_min\": 0}, \"stages\": [{\"type\": \"lattice\"}]}" '$.particles.diameter_min: must be > 0, got 0'
+# Not a protocol at all: a directory in its place, a checkpoint whose fields have other types.
+check_run() {  # check_run NAME EXPECTED_TEXT ARGS...
+  name=$1 text=$2
+  shift 2
+  "$bin" "$@" 2> "$work/$name.err"
+  rc=$?
+  if [ $rc -ne 2 ]; then echo "FAIL $name: exit $rc, expected 2"; cat "$work/$name.err"; fail=1; fi
+  if ! grep -qF -- "$text" "$work/$name.err"; then echo "FAIL $name: message lacks '$text':"; cat "$work/$name.err"; fail=1; fi
+  [ $fail -eq 0 ] && echo "ok   $name: $(cat "$work/$name.err")"
+}
+mkdir -p "$work/a-directory.json"
+check_run directory 'a-directory.json: the protocol file is not a regular file' "$work/a-directory.json" --out "$work/out-directory"
+if [ -e "$work/out-directory" ]; then echo "FAIL directory: the output directory was created"; fail=1; fi
+mkdir -p "$work/typed"
+printf '{"format": 1, "version": "1"}\n' > "$work/typed/checkpoint.json"
+check_run typed_checkpoint 'not a gdem checkpoint' --resume "$work/typed"
 exit $fail

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -119,26 +120,40 @@ class JsonObject {
     std::string s = v.dump();
     return s.size() > 60 ? s.substr(0, 57) + "..." : s;
   }
-
- private:
+  /// A number as an error message shows it (inf and nan too).
   static std::string num(double x) {
     std::ostringstream o;
     o << x;
     return o.str();
   }
+
+ private:
   const nlohmann::json& j_;
   std::string path_;
   std::set<std::string> used_;
 };
 
-/// Parses a JSON file; a missing or malformed file is an InputError naming the file.
-inline nlohmann::json read_json_file(const std::string& path, const std::string& what) {
+/// Opens an input file for reading: a missing file, or a path that is not a regular file (a
+/// directory), is an InputError naming it (`what` says which file it was to be).
+inline std::ifstream open_input(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+    throw InputError(path, "the " + what + " is not a regular file (a directory?)");
   std::ifstream in(path);
   if (!in) throw InputError(path, "cannot open the " + what);
+  return in;
+}
+
+/// Parses a JSON file; a missing, unreadable or malformed file is an InputError naming it.
+inline nlohmann::json read_json_file(const std::string& path, const std::string& what) {
+  std::ifstream in = open_input(path, what);
   try {
     return nlohmann::json::parse(in);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path, std::string("not valid JSON: ") + e.what());
+  } catch (const std::exception& e) {  // (a read error of the stream)
+    throw InputError(path, "cannot read the " + what + ": " + e.what());
   }
 }
 

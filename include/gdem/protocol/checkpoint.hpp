@@ -55,7 +55,9 @@ inline nlohmann::json read_checkpoint(const std::filesystem::path& out) {
   if (!std::filesystem::exists(path))
     throw io::InputError(path.string(), "no checkpoint to resume from");
   auto j = io::read_json_file(path.string(), "checkpoint");
-  if (!j.is_object() || j.value("format", "") != "gdem-checkpoint" || j.value("version", 0) != 1)
+  // (compared as JSON values: a field of another type is simply not the right one)
+  if (!j.is_object() || !j.contains("format") || j.at("format") != "gdem-checkpoint" ||
+      !j.contains("version") || j.at("version") != 1)
     throw io::InputError(path.string(), "not a gdem checkpoint (version 1)");
   for (const char* key : {"protocol", "base_dir", "stage", "summary", "state"})
     if (!j.contains(key)) throw io::InputError(path.string() + ": $." + key, "is missing");

@@ -107,8 +107,18 @@ inline State parse_lammps_data(std::istream& in, const std::string& name) {
   double lx = -1.0, ly = -1.0, xy = 0.0;
   Vec2 lo = Vec2::Zero();
   bool have_n = false;
+  // (a header line's words as single-spaced: LAMMPS takes any blanks between them)
+  auto squeezed = [](const std::string& s) {
+    std::string out;
+    for (const char c : s)
+      if (c != ' ' && c != '\t')
+        out += c;
+      else if (!out.empty() && out.back() != ' ')
+        out += ' ';
+    return out;
+  };
   for (; k < lines.size(); ++k) {
-    const std::string l = strip(lines[k]);
+    const std::string l = squeezed(strip(lines[k]));
     if (l.empty()) continue;
     if (std::isalpha(static_cast<unsigned char>(l[0]))) break;  // the first section
     auto ends = [&](const std::string& key) {
@@ -225,12 +235,12 @@ inline State parse_lammps_data(std::istream& in, const std::string& name) {
                     ", atom 1 " + std::to_string(st.density) +
                     ": gdem needs one mass per area (density_i = 3 rho / (4 r_i))");
   }
+  require_distinct_positions(st, name + ": Atoms", "atom ids", 1);
   return st;
 }
 
 inline State read_lammps_data(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw io::InputError(path.string(), "cannot open the LAMMPS data file");
+  std::ifstream in = io::open_input(path.string(), "LAMMPS data file");
   return parse_lammps_data(in, path.string());
 }
 

@@ -126,7 +126,9 @@ namespace detail {
 
 /// A name that is safe as a file name in the output directory.
 inline bool plain_name(const std::string& s) {
-  if (s.empty() || s[0] == '.') return false;
+  // (at most 128 characters: a file name made of it, with a stage's index and a temporary
+  // suffix, stays within the 255 a file system allows)
+  if (s.empty() || s[0] == '.' || s.size() > 128) return false;
   for (char c : s)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-'))
       return false;
@@ -166,7 +168,8 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
   if (!plain_name(st.name))
     io::JsonObject::fail(
         s.path_of("name"),
-        "must be letters, digits, '.', '_' or '-', not starting with '.', got \"" + st.name + "\"");
+        "must be letters, digits, '.', '_' or '-' (at most 128), not starting with '.', got \"" +
+            st.name + "\"");
   const double mu_default = p.model.mu;
   if (st.type == "lattice") {
     LatticeStage l;
@@ -176,6 +179,11 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
     ShakeStage k;
     k.diameters = s.number("diameters", k.diameters, 0.0, 1e6, true);
     k.energy = s.number("energy", k.energy, 0.0, 1e3, true);
+    if (!(k.energy < p.max_kinetic_energy))  // (the runaway guard would stop the shaking)
+      io::JsonObject::fail(s.path_of("energy"), "must be below max_kinetic_energy (" +
+                                                    io::JsonObject::num(p.max_kinetic_energy) +
+                                                    "), which stops a run as a runaway; got " +
+                                                    io::JsonObject::num(k.energy));
     k.redraw_below = s.number("redraw_below", k.redraw_below, 0.0, 1.0);
     k.zeta = s.number("zeta", k.zeta, 0.0, 1.0);
     k.mu = s.number("mu", k.mu, 0.0, 1e3);
@@ -225,10 +233,11 @@ inline Stage stage(const nlohmann::json& j, const std::string& path, const Proto
                           v.file == "discs.pvd" || v.file == "contacts.pvd" ||
                           (v.file.size() > 4 && v.file.substr(v.file.size() - 4) == ".csv");
     if (!plain_name(v.file) || reserved)
-      io::JsonObject::fail(s.path_of("file"),
-                           "must be a plain file name (letters, digits, '.', '_', '-') other than "
-                           "the run's own outputs, got \"" +
-                               v.file + "\"");
+      io::JsonObject::fail(
+          s.path_of("file"),
+          "must be a plain file name (letters, digits, '.', '_', '-'; at most 128) other than "
+          "the run's own outputs, got \"" +
+              v.file + "\"");
     st.spec = v;
   }
   s.finish();
@@ -290,9 +299,11 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     p.particles.from = base_dir / parts.string_required("from");
   } else if (parts.has("after")) {
     p.particles.after = parts.string_required("after");
-    if (p.particles.after.empty() || p.particles.after.find('/') != std::string::npos)
+    if (!detail::plain_name(p.particles.after))
       io::JsonObject::fail(parts.path_of("after"),
-                           "must name a sibling run (no '/'), got \"" + p.particles.after + "\"");
+                           "must name a sibling run (letters, digits, '.', '_' or '-', not "
+                           "starting with '.'), got \"" +
+                               p.particles.after + "\"");
     p.particles.from = out_dir.parent_path() / p.particles.after / "state.json";
   } else {
     const auto n = parts.integer("count", 0, 1, 100'000'000);
@@ -321,6 +332,10 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     p.model.zeta = m.number("zeta", p.model.zeta, 0.0, 1.0);
     p.model.zeta_t = m.number("zeta_t", p.model.zeta_t, 0.0, 1.0);
     p.model.mu = m.number("mu", p.model.mu, 0.0, 1e3);
+    if (!std::isnormal(p.model.kn()))  // (each factor in range, their product not)
+      io::JsonObject::fail(m.path_of("kappa"), "kappa * sigma0 (the normal stiffness kN) is " +
+                                                   io::JsonObject::num(p.model.kn()) +
+                                                   ", not a usable number");
     m.finish();
   }
   const auto integ =
@@ -378,12 +393,13 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     const double disc_area = pi * (d0 * d0 + d0 * d1 + d1 * d1) / 12.0;
     const double side = std::sqrt(1.1 * double(p.particles.count) * disc_area);
     if (!(d1 + p.skin < 0.5 * side))
-      io::JsonObject::fail("$.particles.count", std::to_string(p.particles.count) +
-                                                    " discs make a periodic cell too small for "
-                                                    "discs of diameter up to " +
-                                                    std::to_string(d1) +
-                                                    " once dense (side about " +
-                                                    std::to_string(side) + "); use more discs");
+      io::JsonObject::fail("$.particles.count",
+                           std::to_string(p.particles.count) +
+                               " discs make a periodic cell too small for "
+                               "discs of diameter up to " +
+                               io::JsonObject::num(d1) + " (and a skin of " +
+                               io::JsonObject::num(p.skin) + ") once dense (side about " +
+                               io::JsonObject::num(side) + "); use more discs");
   }
   if (!p.particles.from && p.stages.front().type != "lattice")
     io::JsonObject::fail("$.stages[0].type",

@@ -78,7 +78,10 @@ class Runner {
       st_ = State{};
     else
       st_ = state_from_json(ck.at("state"), where + ".state");
-    converged_ = ck.value("converged", true);
+    const auto converged = ck.value("converged", nlohmann::json(true));
+    if (!converged.is_boolean())
+      throw io::InputError(where + ".converged", "must be true or false");
+    converged_ = converged.get<bool>();
     snapshots_.clear();
     for (const auto& s : ck.value("snapshots", nlohmann::json::array())) {
       if (!s.is_array() || s.size() != 2 || !s[0].is_number() || !s[1].is_string())
@@ -554,24 +557,36 @@ class Runner {
       TimeSeries ts;
       io::Progress progress(stage.name);
       const double area = sim.cell().area();
-      const auto per_row =
-          std::max<std::size_t>(1, std::size_t(std::ceil(h.record_every / (gamma_dot * sim.dt()))));
+      // steps for a strain (at least one; clamped where a tiny rate would overflow the count)
+      const auto steps_for = [&](double strain) {
+        const double n = std::ceil(strain / (gamma_dot * sim.dt()));
+        return n >= 1e18 ? std::size_t(1e18) : std::max<std::size_t>(1, std::size_t(n));
+      };
+      const std::size_t per_row = steps_for(h.record_every);
       auto gamma = [&] { return sim.cell().accumulated_strain()(0, 1); };
       double peak = -1e300, gamma_peak = 0.0;
+      std::size_t row_left = 0;  // (steps left before the next row; 0: a row starts)
       if (const auto loop = resume_into(sim, ts)) {
         peak = loop_value<double>(*loop, "peak");
         gamma_peak = loop_value<double>(*loop, "gamma_at_peak");
+        row_left = loop_value<std::size_t>(*loop, "row_left");
       } else {
         ts.add(row(sim, 0.0, area, h.sigma_n));
       }
-      while (gamma() < h.gamma_max) {
-        const auto left = std::size_t(std::ceil((h.gamma_max - gamma()) / (gamma_dot * sim.dt())));
-        for (std::size_t n = std::min(per_row, std::max<std::size_t>(left, 1)); n > 0;) {
-          const std::size_t chunk = std::min<std::size_t>(n, 500);
+      const auto loop_state = [&] {
+        return nlohmann::json{
+            {"peak", peak}, {"gamma_at_peak", gamma_peak}, {"row_left", row_left}};
+      };
+      while (row_left > 0 || gamma() < h.gamma_max) {
+        if (row_left == 0) row_left = std::min(per_row, steps_for(h.gamma_max - gamma()));
+        // (a safe point after every chunk, not only at rows: a row may be millions of steps)
+        while (row_left > 0) {
+          const std::size_t chunk = std::min<std::size_t>(row_left, 500);
           prep::damp_cell(sim, h.cell.damping_ratio);
           sim.run(chunk);
           guard(sim, stage);
-          n -= chunk;
+          row_left -= chunk;
+          if (row_left > 0) safe_point(sim, ts, stage, loop_state);
         }
         const Row r = row(sim, gamma(), area, h.sigma_n);
         ts.add(r);
@@ -583,9 +598,7 @@ class Runner {
         std::snprintf(m, sizeof m, "gamma %.4f  tau/sigma_n %.4f  eps_v %.5f", r.gamma,
                       r.tau_over_sigma_n, r.eps_v);
         progress.update(std::min(1.0, r.gamma / h.gamma_max), sim.steps(), m);
-        safe_point(sim, ts, stage, [&] {
-          return nlohmann::json{{"peak", peak}, {"gamma_at_peak", gamma_peak}};
-        });
+        safe_point(sim, ts, stage, loop_state);
       }
       progress.finish();
       const double g = gamma();

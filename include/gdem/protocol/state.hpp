@@ -14,6 +14,7 @@
 #include "gdem/contact/coulomb_spring.hpp"
 #include "gdem/core/minimum_image.hpp"
 #include "gdem/core/particles.hpp"
+#include "gdem/io/json_reader.hpp"
 
 namespace gdem::protocol {
 
@@ -154,6 +155,32 @@ inline std::vector<std::uint32_t> spatial_order(const State& st) {
   std::stable_sort(perm.begin(), perm.end(),
                    [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
   return perm;
+}
+
+/// Refuses a state with two discs at the same place (the same reduced position, wrapped into
+/// the cell: a contact between them would have no normal): an InputError at `where` naming
+/// the first such pair in the order of their positions, as `which` numbered from `first`.
+inline void require_distinct_positions(const State& st, const std::string& where,
+                                       const std::string& which = "discs", std::size_t first = 0) {
+  const std::size_t n = st.size();
+  std::vector<Vec2> u(n);
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    u[i] = Vec2(wrap_unit(st.s[i].x()), wrap_unit(st.s[i].y()));
+    order[i] = std::uint32_t(i);
+  }
+  const auto before = [&](std::uint32_t a, std::uint32_t b) {
+    return u[a].x() < u[b].x() || (u[a].x() == u[b].x() && u[a].y() < u[b].y());
+  };
+  std::sort(order.begin(), order.end(), before);
+  for (std::size_t k = 1; k < n; ++k) {
+    const std::uint32_t a = std::min(order[k - 1], order[k]), b = std::max(order[k - 1], order[k]);
+    if (u[a] == u[b])
+      throw io::InputError(where, which + " " + std::to_string(a + first) + " and " +
+                                      std::to_string(b + first) +
+                                      " are at the same place: a contact between them would "
+                                      "have no normal");
+  }
 }
 
 /// Gives a freshly built simulation the springs of `st` (no-op for laws without them).

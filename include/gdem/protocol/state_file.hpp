@@ -125,21 +125,33 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
     st.springs.push_back(spring);
   }
   o.finish();
+  require_distinct_positions(st, d.path_of("s"));
   return st;
 }
 
 /// Reads a state file: gdem's JSON state, or a LAMMPS data file (protocol/lammps_data.hpp),
-/// told apart by their first character ('{' for JSON).
+/// told apart by their first character ('{' for JSON). A file that starts with '{' but is not
+/// JSON is read as a LAMMPS data file whose title line starts so, unless it is named *.json.
 inline State read_state(const std::filesystem::path& path) {
   {
-    std::ifstream in(path);
-    if (!in) throw io::InputError(path.string(), "cannot open the state file");
+    std::ifstream in = io::open_input(path.string(), "state file");
     char c = ' ';
     while (in.get(c) && std::isspace(static_cast<unsigned char>(c))) {
     }
     if (in && c != '{') return read_lammps_data(path);
   }
-  const auto j = io::read_json_file(path.string(), "state file");
+  nlohmann::json j;
+  try {
+    j = io::read_json_file(path.string(), "state file");
+  } catch (const io::InputError& not_json) {
+    if (path.extension() == ".json") throw;
+    try {
+      return read_lammps_data(path);
+    } catch (const io::InputError& e) {
+      throw io::InputError(path.string(), std::string("neither a gdem state (") + not_json.what() +
+                                              ") nor a LAMMPS data file (" + e.what() + ")");
+    }
+  }
   return state_from_json(j, path.string() + ":$");
 }
 
