@@ -209,6 +209,8 @@ BOOST_AUTO_TEST_CASE(bad_state_files_are_errors_naming_their_path) {
   doc = protocol::to_json(st);
   doc["h"] = json::parse("[[1, 0], [0, -1]]");  // inverted cell
   BOOST_CHECK_THROW(protocol::state_from_json(doc, "$"), io::InputError);
+  doc["h"] = json::parse("[[1e300, 0], [0, 1e300]]");  // its area past any double
+  BOOST_CHECK_THROW(protocol::state_from_json(doc, "$"), io::InputError);
   doc = protocol::to_json(st);
   doc["discs"]["s"][0] = json::parse("[-0.5, 0.5]");  // disc 1's place, one cell over
   try {

@@ -83,7 +83,9 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
   st.density = o.number_required("density", 0.0, HUGE_VAL, true);
   st.time = o.number("time", 0.0, 0.0, HUGE_VAL);
   st.h = detail::mat_of(o.get("h"), o.path_of("h"));
-  if (!(st.h.determinant() > 0.0)) io::JsonObject::fail(o.path_of("h"), "det h must be positive");
+  if (const double det = st.h.determinant(); !(det > 0.0 && std::isnormal(det)))
+    io::JsonObject::fail(o.path_of("h"), "det h must be positive (and a normal number), got " +
+                                             io::JsonObject::num(det));
   st.h_dot = detail::mat_of(o.get("h_dot"), o.path_of("h_dot"));
   auto d = o.object("discs");
   const auto& r = d.array("radius");
