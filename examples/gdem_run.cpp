@@ -90,14 +90,9 @@ int main(int argc, char** argv) {
       } catch (const std::invalid_argument& e) {
         throw io::InputError(source_key, e.what());
       }
-      double r_min = r_max;
-      for (double r : initial.radius) r_min = std::min(r_min, r);
-      const double dt =
-          p.dt_factor * std::sqrt(initial.density * gdem::pi * r_min * r_min / p.model.kn());
-      if (!(dt > 0.0 && std::isfinite(dt)))
-        throw io::InputError(
-            source_key, "its smallest disc (radius " + io::JsonObject::num(r_min) +
-                            ") and kN give no time step (dt = " + io::JsonObject::num(dt) + ")");
+      if (const double dt = protocol::time_step(p, initial); !(dt > 0.0 && std::isfinite(dt)))
+        throw io::InputError(source_key, "its smallest disc and kN give no time step (dt = " +
+                                             io::JsonObject::num(dt) + ")");
     }
   } catch (const io::InputError& e) {
     std::fprintf(stderr, "gdem-run: error in %s: %s\n", protocol_file.c_str(), e.what());

@@ -39,6 +39,12 @@ inline State initial_state(const Protocol& p) {
   return {};
 }
 
+/// The time step of a protocol's stages on a state of discs: dt_factor sqrt(m_min / kN).
+inline double time_step(const Protocol& p, const State& st) {
+  const double r_min = *std::min_element(st.radius.begin(), st.radius.end());
+  return p.dt_factor * std::sqrt(st.density * pi * r_min * r_min / p.model.kn());
+}
+
 /// Runs the stages of `p` from `state`, writing into `out` (which must exist).
 /// Stage by stage: lattice (S0), shake (S1, S4: fixed cell), compress (S2, S5: isotropic,
 /// stress-controlled cell), dilate (S3), shear (simple shear at constant sigma_n), save.
@@ -265,10 +271,7 @@ class Runner {
     else
       return Search{};
   }
-  double dt() const {
-    const double r_min = *std::min_element(st_.radius.begin(), st_.radius.end());
-    return p_.dt_factor * std::sqrt(st_.density * pi * r_min * r_min / p_.model.kn());
-  }
+  double dt() const { return time_step(p_, st_); }
   double total_mass() const {
     double m = 0.0;
     for (double r : st_.radius) m += st_.density * pi * r * r;
