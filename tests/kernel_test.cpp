@@ -304,7 +304,7 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
     return w;
   };
   const auto square = lively_sample<Law, Step>(frictional(), 200, 200, true, 0.05);
-  const auto wide = lively_sample<Law, Step>(frictional(), 1000, 40, true, 0.05);
+  const auto wide = lively_sample<Law, Step>(frictional(), 2000, 20, true, 0.05);
   const auto mixed = lively_sample<Law, Step>(frictional(), 200, 200, false, 0.05);
   BOOST_TEST_MESSAGE("widest entries: square " << widest(square) << ", wide " << widest(wide)
                                                << ", mixed " << widest(mixed));

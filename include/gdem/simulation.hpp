@@ -267,8 +267,8 @@ class Simulation {
   /// a round holds about `levels` times the discs that the list's widest entry and a block
   /// (wave_block) span. 0 or 1: one step at a time; `automatic` (the default): one at a time below
   /// gdem::large_sample discs (where the state is in the caches anyway and a round's bookkeeping
-  /// costs 3-12 %), and above as many as keep about 42000 discs in a round, 2 to 12 (12 at N =
-  /// 45369 to 181476, 11 at 5·10⁵, 8 at 10⁶ in the A-0 packing tiled), or one at a time where the
+  /// costs 3-12 %), and above as many as keep about 50000 discs in a round, 2 to 12 (12 at N =
+  /// 45369 to 5·10⁵, 10 at 10⁶ in the A-0 packing tiled), or one at a time where the
   /// list's entries span too much of the arrays (a mixed order): README, Scaling. Only where
   /// `wavefronts` (a fixed cell and the Verlet list); a team of threads steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
@@ -728,8 +728,11 @@ class Simulation {
   // fastest at 5·10⁵ and 10⁶ (9-10 and 6 steps: 1.02-1.06x the 7 and 4 that 2.4·10⁴ gave,
   // Gear too; 12 steps at 5·10⁵ and 8 at 10⁶ no better). With blocks of 1024 discs (was 256)
   // a level trails the one before by about 770 discs more, so rounds of 42000 keep those
-  // steps; 36000 chose 8 and 5 there, slower than 10 and 6 with the same blocks.
-  static constexpr std::size_t wave_in_flight = 42000;
+  // steps; 36000 chose 8 and 5 there, slower than 10 and 6 with the same blocks. Since the
+  // rows became 0.6 of a diameter (the widest entry 3799 at 10^6), 42000 chose 8 steps at
+  // 10^6, and 10 ran 1.025x (Verlet) and 1.027x (Gear) faster, 12 no faster than 10; at
+  // 5·10^5, 12 against 11: 1.001 (2026-12-21, late). Hence 50000: 10 and 12 steps there.
+  static constexpr std::size_t wave_in_flight = 50000;
   static constexpr std::size_t wave_max_levels = 12;
   // Rounds run only while the list's last life (the steps between its two latest builds) is
   // at least this many rounds long; otherwise the steps run one by one (a granular gas).
