@@ -9,6 +9,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "gdem/catalogue.hpp"
 #include "gdem/protocol/protocol.hpp"
@@ -87,6 +88,7 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
       {"/dt_factor", 2.0, "$.dt_factor", "must be <= 1"},
       {"/dt_factor", 0.5, "$.dt_factor", "past the stability limit"},
       {"/particles/count", 4, "$.particles.count", "too small"},
+      {"/neighbour_search/skin", 3.0, "$.neighbour_search.skin", "use a smaller skin"},
       {"/stages/1/type", "wiggle", "$.stages[1].type", "must be one of"},
       {"/stages", json::array(), "$.stages", "no stages"},
       {"/stages/1/name", "a/b", "$.stages[1].name", "must be letters"},
@@ -184,6 +186,14 @@ BOOST_AUTO_TEST_CASE(state_file_round_trips_exactly) {
   BOOST_REQUIRE(back.springs.size() == 3u);
   BOOST_TEST(back.springs[0].u == 1.0 / 3.0);
   BOOST_TEST(back.springs[2].i == 4u);
+  // reduced positions outside the cell are periodic images: read wrapped into [0,1)
+  auto doc = protocol::to_json(st);
+  doc["discs"]["s"][0] = {1.25, -0.5};
+  doc["discs"]["s"][1] = {-3.0, 2.0 + 0.375};
+  const auto wrapped = protocol::state_from_json(doc, "$");
+  BOOST_TEST((wrapped.s[0] == Vec2(0.25, 0.5)));
+  BOOST_TEST((wrapped.s[1] == Vec2(0.0, 0.375)));
+  BOOST_TEST((wrapped.s[2] == st.s[2]));
 }
 
 BOOST_AUTO_TEST_CASE(bad_state_files_are_errors_naming_their_path) {
@@ -429,6 +439,66 @@ BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
   const auto final_state = protocol::read_state(out / "state.json");
   BOOST_TEST(final_state.size() == 100u);
   BOOST_TEST(!final_state.springs.empty());
+}
+
+namespace {
+std::string file_text(const std::filesystem::path& path) {
+  std::ifstream f(path);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(a_shear_stopped_within_a_row_resumes_bit_for_bit) {
+  // A shear whose rows are longer than a chunk of steps: a stop asked for before the run is
+  // taken at the first safe point, one chunk into the first row. The checkpoint must say how
+  // much of that row is left, and the resumed run must write what an uninterrupted one does.
+  const auto dir = std::filesystem::temp_directory_path() / "gdem-midrow";
+  std::filesystem::remove_all(dir);
+  for (const char* d : {"prep", "whole", "stopped"}) std::filesystem::create_directories(dir / d);
+  auto prep = json::parse(R"({"particles": {"count": 100, "seed": 3}, "stages": [
+      {"type": "lattice"}, {"type": "shake", "diameters": 1},
+      {"type": "compress", "mu": 0.3, "equilibrium": {"stress_tolerance": 1e-3, "kinetic_energy": 1e-6}}]})");
+  bool converged = true;
+  const auto pp = protocol::parse_protocol(prep, ".");
+  protocol::run_protocol(pp, protocol::initial_state(pp), dir / "prep", converged);
+  const auto doc = json::parse(R"({"particles": {"from": ")" + (dir / "prep/state.json").string() +
+                               R"("}, "checkpoint_every_seconds": 1e9, "stages": [{"type": "shear",
+      "mu": 0.3, "gamma_max": 0.003, "record_every": 0.0015, "inertial_number": 1e-2}]})");
+  const json source = {{"protocol", doc}, {"base_dir", "."}};
+  const auto p = protocol::parse_protocol(doc, ".");
+  protocol::run_protocol(p, protocol::initial_state(p), dir / "whole", converged, source);
+
+  protocol::detail::pending_signal() = SIGTERM;
+  int stopped_by = 0;
+  try {
+    protocol::run_protocol(p, protocol::initial_state(p), dir / "stopped", converged, source);
+  } catch (const protocol::Interrupted& e) {
+    stopped_by = e.signal();
+  }
+  protocol::detail::pending_signal() = 0;
+  BOOST_REQUIRE(stopped_by == SIGTERM);
+  const auto ck = protocol::read_checkpoint(dir / "stopped");
+  const auto& loop = ck.at("stage_state").at("loop");
+  const auto steps = ck.at("stage_state").at("simulation").at("steps").get<std::size_t>();
+  BOOST_TEST(steps == 500u);                                // one chunk in
+  BOOST_TEST(loop.at("row_left").get<std::size_t>() > 0u);  // and within the first row
+  BOOST_TEST(!std::filesystem::exists(dir / "stopped/0-shear.csv"));
+  protocol::run_protocol(p, {}, dir / "stopped", converged, source, &ck);
+  BOOST_TEST(!std::filesystem::exists(dir / "stopped/checkpoint.json"));
+  // rows at strains 0, 0.0015 and 0.003, each once (the last is also the final state)
+  std::istringstream csv(file_text(dir / "whole/0-shear.csv"));
+  std::string line;
+  std::vector<long> steps_of_rows;
+  std::getline(csv, line);
+  while (std::getline(csv, line)) steps_of_rows.push_back(std::stol(line));
+  BOOST_TEST(steps_of_rows.size() == 3u);
+  for (std::size_t k = 1; k < steps_of_rows.size(); ++k)
+    BOOST_TEST(steps_of_rows[k] > steps_of_rows[k - 1]);
+  for (const char* f : {"0-shear.csv", "state.json"}) {
+    const auto whole = file_text(dir / "whole" / f);
+    BOOST_TEST(whole.size() > 100u, f);
+    BOOST_TEST((whole == file_text(dir / "stopped" / f)), f);
+  }
 }
 
 namespace {

@@ -392,14 +392,19 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     const double d0 = p.particles.d_min, d1 = p.particles.d_max;
     const double disc_area = pi * (d0 * d0 + d0 * d1 + d1 * d1) / 12.0;
     const double side = std::sqrt(1.1 * double(p.particles.count) * disc_area);
-    if (!(d1 + p.skin < 0.5 * side))
-      io::JsonObject::fail("$.particles.count",
+    if (!(d1 + p.skin < 0.5 * side)) {
+      // (named: the skin where the discs alone would fit, else the count; more discs always do)
+      const bool skin = d1 < 0.5 * side;
+      io::JsonObject::fail(skin ? "$.neighbour_search.skin" : "$.particles.count",
                            std::to_string(p.particles.count) +
                                " discs make a periodic cell too small for "
                                "discs of diameter up to " +
-                               io::JsonObject::num(d1) + " (and a skin of " +
-                               io::JsonObject::num(p.skin) + ") once dense (side about " +
-                               io::JsonObject::num(side) + "); use more discs");
+                               io::JsonObject::num(d1) + " and a skin of " +
+                               io::JsonObject::num(p.skin) + " once dense (side about " +
+                               io::JsonObject::num(side) +
+                               ", which must exceed twice their sum); " +
+                               (skin ? "use a smaller skin or more discs" : "use more discs"));
+    }
   }
   if (!p.particles.from && p.stages.front().type != "lattice")
     io::JsonObject::fail("$.stages[0].type",

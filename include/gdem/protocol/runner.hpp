@@ -359,7 +359,8 @@ class Runner {
   template <class S>
   nlohmann::json finish(S& sim, TimeSeries& ts, double gamma, double area_ref, double sigma_n,
                         const std::string& name) {
-    ts.add(row(sim, gamma, area_ref, sigma_n));
+    // (the final state's row, unless the stage's loop has just written it)
+    if (ts.rows() == 0 || ts.last().step != sim.steps()) ts.add(row(sim, gamma, area_ref, sigma_n));
     ts.write(csv_path(name));
     if (p_.snapshot_every_steps) snapshot(sim, p_.stages[index_]);
     nlohmann::json e = summary_measures(ts.last());

@@ -24,7 +24,9 @@ inline nlohmann::json mat_json(const Mat2& m) {
 
 /// {"format": "gdem-state", "version": 1, "density", "time", "h": [[hxx, hxy], [hyx, hyy]],
 ///  "h_dot", "discs": {"radius": [...], "s": [[sx, sy]...], "v": [[vx, vy]...],
-///  "omega": [...]}, "springs": [[i, j, u]...]} — s are reduced coordinates in [0,1)^2.
+///  "omega": [...]}, "springs": [[i, j, u]...]} — s are reduced coordinates in [0,1)^2 (others are
+///  wrapped
+/// into it when read).
 inline nlohmann::json to_json(const State& st) {
   nlohmann::json d;
   d["radius"] = st.radius;
@@ -106,7 +108,9 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
     if (!(ri > 0.0))
       io::JsonObject::fail(d.path_of("radius") + k, "radius must be positive, got " + r[i].dump());
     st.radius.push_back(ri);
-    st.s.push_back(detail::pair_of(s[i], d.path_of("s") + k));
+    // (wrapped into the cell, as LAMMPS's read_data does: a periodic image is the same disc)
+    const Vec2 si = detail::pair_of(s[i], d.path_of("s") + k);
+    st.s.emplace_back(wrap_unit(si.x()), wrap_unit(si.y()));
     st.v.push_back(detail::pair_of(v[i], d.path_of("v") + k));
     st.omega.push_back(detail::finite(w[i], d.path_of("omega") + k));
   }
