@@ -53,7 +53,8 @@ struct Options {
       "high, 0.6 of one from 32768 discs on, as the protocol runner sorts them at every\n"
       "stage: protocol::spatial_order), in the file's (tiled) order, or\n"
       "shuffled at random (a long-mixed sample). --wavefront L: L steps in flight at once on\n"
-      "one thread (a fixed cell and the Verlet list; the same trajectory; 0: one at a time;\n"
+      "one thread or two (a fixed cell and the Verlet list; the same trajectory; 0: one at a "
+      "time;\n"
       "auto, the default: the library's choice for N, Simulation::set_wavefront).\n"
       "--inner-skin: the skin of the list the Verlet list evaluates, filtered from its\n"
       "candidates within --skin (auto, the default: chosen from the lists' lives; equal to\n"
@@ -192,6 +193,7 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
   if (!o.dump.empty()) {
     // Forces after the first step and positions after the hundredth, from the state.
     Sim check(Law(prm), cell, search, protocol::to_particles<Law::produces_torque>(st), dt);
+    check.set_threads(o.threads);
     if constexpr (Sim::wavefronts) check.set_wavefront(waves);
     check.step();
     nlohmann::json d;
@@ -273,7 +275,9 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
           {"threads", o.threads},
           {"disc_shares", sim.disc_split().shares()},
           {"entry_shares", sim.entry_split().shares()},
-          {"wavefront", o.threads > 1 ? 1 : sim.wave_levels()},
+          {"wavefront", sim.wave_levels()},
+          {"wave_rounds", sim.wave_counts().rounds},
+          {"wave_rounds_undone", sim.wave_counts().undone},
           {"order", o.order},
           {"dt", dt}};
 }

@@ -176,6 +176,7 @@ BOOST_AUTO_TEST_CASE(coincident_discs_are_refused_by_the_vector_path) {
   refused_mid_run(1, 0);
   refused_mid_run(1, 4);  // (one thread's waves: the round is undone, then stepped)
   if (parallel::available) refused_mid_run(2, 0);
+  if (parallel::available) refused_mid_run(2, 4);  // (a team's waves: undone, then stepped)
 }
 
 namespace {
@@ -236,12 +237,13 @@ void require_same_run(const Sim& a, const Sim& b) {
 }
 
 template <class Step, class Law>
-void waves_match_steps(Law law) {
+void waves_match_steps(Law law, int threads = 1) {
   for (std::size_t levels : {2u, 3u, 8u, 12u}) {  // (12: the automatic choice's most)
-    // (80 x 64 discs: several of a wave's blocks)
+    // (80 x 64 discs: several of a wave's blocks, on each thread of a team)
     auto step_by_step = lively_sample<Law, Step>(law, 80, 64);
     auto waved = lively_sample<Law, Step>(law, 80, 64);
     waved.set_wavefront(levels);
+    if (threads > 1) waved.set_threads(threads);
     // runs of odd lengths: rounds cut short at a run's end, and a run of one step
     for (std::size_t n : {1u, 50u, 7u, 1u, 300u, 400u}) {
       step_by_step.run(n);
@@ -249,9 +251,10 @@ void waves_match_steps(Law law) {
       require_same_run(step_by_step, waved);
     }
     const auto& c = waved.wave_counts();
-    BOOST_TEST_MESSAGE(levels << " levels: " << c.rounds << " rounds as waves, " << c.undone
-                              << " undone; " << waved.search().builds() << " list builds, "
-                              << waved.pairs().size() << " entries");
+    BOOST_TEST_MESSAGE(threads << " thread(s), " << levels << " levels: " << c.rounds
+                               << " rounds as waves, " << c.undone << " undone; "
+                               << waved.search().builds() << " list builds, "
+                               << waved.pairs().size() << " entries");
     // Not vacuous: rounds ran as waves, and rounds met a rebuild and were undone; the list
     // (the Verlet list's inner one, rebuilt from its candidates) spans several chunks and
     // blocks of discs.
@@ -260,6 +263,7 @@ void waves_match_steps(Law law) {
     BOOST_TEST(waved.search().candidate_builds() < waved.search().builds());
     BOOST_TEST(waved.pairs().size() > 8u * decltype(waved)::virial_chunk);
     BOOST_TEST(waved.particles().size() > 4u * decltype(waved)::wave_block);
+    BOOST_TEST(waved.wave_levels() == levels);
   }
 }
 
@@ -274,6 +278,17 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(waves_are_the_step_by_step_run_bit_for_bit, Step, 
   contact::LinearFrictionless::Params frictionless;
   frictionless.normal = {1e4, 0.7};
   waves_match_steps<Step>(contact::LinearFrictionless(frictionless));
+}
+
+BOOST_AUTO_TEST_CASE_TEMPLATE(a_teams_waves_are_the_step_by_step_run_bit_for_bit, Step, Steppers) {
+  // Two threads with several steps in flight, each sweeping its half of the discs (thread 1
+  // downwards) and waiting for the other only where their halves meet: the same trajectory
+  // as one thread step by step, rounds undone by rebuilds included.
+  if (!parallel::available) return;
+  waves_match_steps<Step>(frictional(), 2);
+  contact::LinearFrictionless::Params frictionless;
+  frictionless.normal = {1e4, 0.7};
+  waves_match_steps<Step>(contact::LinearFrictionless(frictionless), 2);
 }
 
 BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstddef>
@@ -12,6 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -34,10 +36,12 @@ struct NoStorage {};
 }  // namespace detail
 
 /// Whether a search tests a block of discs for a rebuild (`needs_rebuild(s, h, begin, end)`,
+/// a team's answer for the whole, and `block_past_limit(s, h, begin, end)`, the block's alone:
 /// gdem::NeighbourSearch): the Verlet list.
 template <class Search>
 concept tests_blocks = requires(const Search& q, const std::vector<Vec2>& s, const Mat2& h) {
   { q.needs_rebuild(s, h, std::size_t{}, std::size_t{}) } -> std::convertible_to<bool>;
+  { q.block_past_limit(s, h, std::size_t{}, std::size_t{}) } -> std::convertible_to<bool>;
 };
 
 /// The driver: owns the particle state, the pair list with its per-contact history and the
@@ -270,7 +274,8 @@ class Simulation {
   /// costs 3-12 %), and above as many as keep about 50000 discs in a round, 2 to 12 (12 at N =
   /// 45369 to 5·10⁵, 10 at 10⁶ in the A-0 packing tiled), or one at a time where the
   /// list's entries span too much of the arrays (a mixed order): README, Scaling. Only where
-  /// `wavefronts` (a fixed cell and the Verlet list); a team of threads steps one at a time.
+  /// `wavefronts` (a fixed cell and the Verlet list). A team of two runs the same rounds, each
+  /// thread sweeping its half of the discs (wave_pair); a larger team steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
   /// Discs per block of a wave: the first level predicts this many at a time, and the levels
   /// after it follow in steps of about as many. Each visit of a level costs a kernel call, a
@@ -292,10 +297,10 @@ class Simulation {
     wave_setting_ = levels;
   }
   std::size_t wavefront() const { return wave_setting_; }
-  /// The steps in flight that a run of one thread uses now (the setting, or what `automatic`
-  /// chooses for this many discs; 1 where waves cannot run).
+  /// The steps in flight that a run of one thread, or of two, uses now (the setting, or what
+  /// `automatic` chooses for this many discs; 1 where waves cannot run).
   std::size_t wave_levels() const {
-    if (!wavefronts) return 1;
+    if (!wavefronts || threads_ > 2) return 1;
     if (wave_setting_ == automatic) {
       if (p_.size() < large_sample) return 1;
       // (each step trails the one before by about the list's widest entry and a block; a
@@ -464,7 +469,7 @@ class Simulation {
     const auto team = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
     if (t == 0) team_ = team;
     if constexpr (wavefronts)
-      if (waves && team == 1 && wave_levels() > 1) return steps_in_waves(n, error);
+      if (waves && team <= 2 && wave_levels() > 1) return steps_in_waves(n, error);
     // Each thread's blocks of discs and of entries (Balance): the discs' from one step's
     // correct to the next one's rebuild test, the entries' for one step's contacts. Both
     // splits move only while the team is at the contacts' barrier (`update` by its last
@@ -608,15 +613,18 @@ class Simulation {
   // the trajectory is the same bit for bit. The rebuild test runs on each block as it is
   // predicted; where a level would rebuild the list (or meets a pair with no normal), the
   // round is undone (the state saved at its start) and its steps run one by one.
+  struct WaveExchange;  // (below, with the rounds' other state)
   void steps_in_waves(std::size_t n, std::exception_ptr& error) {
+    const auto team = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
     try {
       for (std::size_t done = 0; done < n;) {
         const std::size_t levels = std::min(wave_levels(), n - done);
-        // (a round pays where the list lasts: one undone by a rebuild is lost work)
+        // (a round pays where the list lasts: one undone by a rebuild is lost work; every
+        // thread of a team decides alike: the list and its life change only in a team's step)
         const bool lasting = list_life_ >= wave_patience * levels;
-        if (levels < 2 || !lasting || !wave(levels)) {
+        if (levels < 2 || !lasting || !(team == 1 ? wave(levels) : wave_pair(levels, t))) {
           steps_in_team(levels, error, false);
-          if (error || sums_[0].coincident) return;  // (thrown by run)
+          if (error || coincident_in_team(team)) return;  // (thrown by run)
         }
         done += levels;
       }
@@ -624,35 +632,108 @@ class Simulation {
       error = std::current_exception();
     }
   }
-  // One round of `levels` steps as waves; false if it was undone (the state as before it).
+  // One round of `levels` steps as waves on one thread; false if it was undone (the state
+  // as before it).
   bool wave(std::size_t levels) {
+    save_round();
+    if (!sweep_up(levels, p_.size(), pairs_.size(), nullptr)) return undo_round();
+    finish_round(levels, 1);
+    return true;
+  }
+  // The same round on a team of two (every thread calls it, and gets the same answer). In
+  // the folded spatial order the discs form a line with open ends (no entry spans the
+  // arrays), so two blocks of discs meet at one place: thread 0 sweeps discs [0, D) upwards
+  // and evaluates entries [0, E) (sweep_up), thread 1 sweeps [D, n) downwards and evaluates
+  // [E, m) (sweep_down), and each level of both reaches the middle at about the same time.
+  // There alone they wait for each other (WaveExchange): thread 0's entries that name thread
+  // 1's discs, for thread 1 to have predicted its whole block at that level; thread 1's discs
+  // that thread 0's entries name, for thread 0's kernel to have passed them all. Each disc and
+  // entry goes through what it does on one thread, so the trajectory is the same bit for bit.
+  // E is a chunk's start (every chunk evaluated whole by one thread: its lanes, its virial),
+  // the first at or after thread 1's first entry as i, so thread 0 may evaluate a few of
+  // thread 1's discs' entries; D is a multiple of 8 (no cache line written by both).
+  bool wave_pair(std::size_t levels, std::size_t t) {
+    WaveExchange& x = exchange_;
+    team_barrier_.wait([&] {  // (the team's previous step has finished: its sums are read)
+      save_round();
+      const std::size_t n = p_.size(), m = pairs_.size();
+      x.disc = n / 2 / disc_align * disc_align;
+      x.entry =
+          std::min(m, (gather_.first_i[x.disc] + virial_chunk - 1) / virial_chunk * virial_chunk);
+      for (std::size_t u = 0; u < levels; ++u) {
+        x.down_predicted[u].value.store(n, std::memory_order_relaxed);
+        x.up_evaluated[u].value.store(0, std::memory_order_relaxed);
+      }
+      x.undo.store(false, std::memory_order_relaxed);
+    });
+    const bool done =
+        t == 0 ? sweep_up(levels, x.disc, x.entry, &x) : sweep_down(levels, x.disc, x.entry, x);
+    if (!done) x.undo.store(true, std::memory_order_relaxed);  // (the other stops too)
+    team_barrier_.wait([&] {
+      if (x.undo.load(std::memory_order_relaxed))
+        undo_round();
+      else
+        finish_round(levels, 2);
+    });
+    return !x.undo.load(std::memory_order_relaxed);
+  }
+  // After a round's levels: the last level's sums (each thread's deepest contact, in list
+  // order of their entries), the virial, the time and the steps.
+  void finish_round(std::size_t levels, std::size_t team) {
+    ++wave_counts_.rounds;
+    sums_[0] = ContactSums{waves_[levels - 1].run.deepest};
+    if (team > 1) sums_[1] = ContactSums{down_waves_[levels - 1].run.deepest};
+    finish_forces(team);
+    for (std::size_t u = 0; u < levels; ++u) {
+      time_ += dt_;  // (as the steps one by one add it)
+      ++steps_;
+    }
+  }
+  // The levels of a round sweeping discs [0, D) upwards and evaluating entries [0, E): one
+  // thread's whole round (D = n, E = m, no exchange), or thread 0's part of a team's
+  // (wave_pair). False where a block's rebuild test says yes or a pair has no normal (or, in
+  // a team, where the other thread said so): the round is then undone.
+  bool sweep_up(std::size_t levels, std::size_t D, std::size_t E, WaveExchange* x) {
     const std::size_t n = p_.size();
     const Mat2 h = cell_.h(), h_inv = cell_.h_inv();
     const RecordPack pack = record_pack();
     const ForceGather gather = force_gather();
     const std::uint32_t* const reach = gather_.chunk_reach.data();
-    const std::size_t chunks = gather_.chunk_reach.size();
-    save_round();
+    const std::size_t chunks = (E + virial_chunk - 1) / virial_chunk;
     waves_.clear();  // (no allocation after the first round)
     for (std::size_t u = 0; u < levels; ++u)
-      waves_.push_back(Wave{kernel_run(0, pairs_.size(), dt_, h, cell_.velocity_gradient())});
-    while (waves_[levels - 1].corrected < n) {
+      waves_.push_back(Wave{kernel_run(0, E, dt_, h, cell_.velocity_gradient())});
+    unsigned idle = 0;
+    while (waves_[levels - 1].corrected < D) {
+      if (x && x->undo.load(std::memory_order_relaxed)) return false;
+      bool moved = false;
       for (std::size_t u = 0; u < levels; ++u) {
         Wave& w = waves_[u];
         // (a level after the first is predicted by the pass that corrects the level before,
         // where the stepper fuses the two: fused_steps)
         if (u == 0 || !fused_steps) {
-          const std::size_t ready = u == 0 ? n : waves_[u - 1].corrected;
+          const std::size_t ready = u == 0 ? D : waves_[u - 1].corrected;
           if (const std::size_t to = std::min(ready, w.predicted + wave_block); to > w.predicted) {
             const DiscRange block{w.predicted, to};
             Step::predict(p_, step_data_, dt_, h_inv, pack, block);
             w.predicted = to;
-            if (search_.needs_rebuild(p_.s, h, block.begin, block.end)) return undo_round();
+            moved = true;
+            if (search_.block_past_limit(p_.s, h, block.begin, block.end)) return false;
           }
         }
-        while (w.chunks < chunks && reach[w.chunks] <= w.predicted) ++w.chunks;
-        run_kernel_to<true>(w.run, w.chunks * virial_chunk);
-        if (w.run.coincident) return undo_round();
+        // (the discs this level's entries may read: its own predicted ones, and in a team the
+        // other thread's block once that is predicted whole at this level)
+        const std::size_t seen =
+            x && w.predicted == D && x->down_predicted[u].value.load(std::memory_order_acquire) == D
+                ? n
+                : w.predicted;
+        while (w.chunks < chunks && reach[w.chunks] <= seen) ++w.chunks;
+        if (const std::size_t before = w.run.next; w.chunks * virial_chunk > before) {
+          run_kernel_to<true>(w.run, w.chunks * virial_chunk);
+          if (w.run.coincident) return false;
+          if (x) x->up_evaluated[u].value.store(w.run.next, std::memory_order_release);
+          moved = true;
+        }
         // (the discs whose entries as i the kernel has passed: first_i does not decrease)
         const std::size_t d = std::size_t(std::upper_bound(gather.first_i + w.corrected + 1,
                                                            gather.first_i + w.predicted + 1,
@@ -661,31 +742,121 @@ class Simulation {
         if (d == w.corrected) continue;
         const DiscRange block{w.corrected, d};
         w.corrected = d;
-        // (Every level's force sums from this one loop, ahead of its stepper's pass: the
-        // exits of a disc's loops over its entries, which its entry counts set, are then
-        // predicted from the levels before, which passed the same discs a little earlier.
-        // Inlined in the steppers' passes, the last level's sums were a loop of their own, as
-        // dear as the first level's and 2-3x the others' (instrumented): 1.05-1.12x.)
-        for (std::size_t i = block.begin; i < block.end; ++i) gather(i);
-        if constexpr (fused_steps)
-          if (u + 1 < levels) {  // (this level's correct with the next one's predict)
-            Step::correct_predict(p_, step_data_, dt_, h_inv, NoDiscHook{}, NoDiscHook{}, pack,
-                                  block);
-            waves_[u + 1].predicted = d;
-            if (search_.needs_rebuild(p_.s, h, block.begin, block.end)) return undo_round();
-            continue;
-          }
-        Step::correct(p_, step_data_, dt_, h_inv, NoDiscHook{}, block);
+        moved = true;
+        if (correct_block(levels, u, block, h_inv, gather, pack)) {
+          waves_[u + 1].predicted = d;
+          if (search_.block_past_limit(p_.s, h, block.begin, block.end)) return false;
+        }
       }
-    }
-    ++wave_counts_.rounds;
-    sums_[0] = ContactSums{waves_[levels - 1].run.deepest};
-    finish_forces(1);
-    for (std::size_t u = 0; u < levels; ++u) {
-      time_ += dt_;  // (as the steps one by one add it)
-      ++steps_;
+      wait_unless(moved, idle);  // (in a team: waiting for the other thread)
     }
     return true;
+  }
+  // Thread 1's part of a team's round (wave_pair): its levels sweep discs [D, n) downwards,
+  // block by block from the top, and evaluate entries [E, m) from the end of the list back.
+  // The conditions mirror sweep_up's: a level's chunk is evaluated once its smallest disc,
+  // the i of its first entry, is predicted (its j are larger); a disc is corrected once no
+  // entry still to be evaluated names it, which the prefix maximum of j (chunk_reach) over
+  // the chunks before tells, thread 0's among them; false as sweep_up's.
+  bool sweep_down(std::size_t levels, std::size_t D, std::size_t E, WaveExchange& x) {
+    const std::size_t n = p_.size(), m = pairs_.size();
+    const Mat2 h = cell_.h(), h_inv = cell_.h_inv(), l = cell_.velocity_gradient();
+    const RecordPack pack = record_pack();
+    const ForceGather gather = force_gather();
+    const std::uint32_t* const reach = gather_.chunk_reach.data();
+    const std::uint32_t* const first = pairs_.i.data();
+    // (its first chunk: E is a chunk's start, or m, where thread 0 has them all)
+    const std::size_t c0 = (E + virial_chunk - 1) / virial_chunk;
+    // (the discs thread 0's entries name: what waits for its kernel)
+    const std::size_t head = std::max<std::size_t>(D, c0 > 0 ? reach[c0 - 1] : 0);
+    down_waves_.clear();
+    for (std::size_t u = 0; u < levels; ++u) {
+      down_waves_.push_back(Wave{kernel_run(E, m, dt_, h, l)});
+      Wave& w = down_waves_.back();
+      w.predicted = w.corrected = n;
+      w.chunks = (m + virial_chunk - 1) / virial_chunk;
+    }
+    unsigned idle = 0;
+    while (down_waves_[levels - 1].corrected > D) {
+      if (x.undo.load(std::memory_order_relaxed)) return false;
+      bool moved = false;
+      for (std::size_t u = 0; u < levels; ++u) {
+        Wave& w = down_waves_[u];
+        if (u == 0 || !fused_steps) {
+          const std::size_t ready = u == 0 ? D : down_waves_[u - 1].corrected;
+          if (w.predicted > ready) {
+            const std::size_t from =
+                w.predicted > ready + wave_block
+                    ? std::max(ready, (w.predicted - wave_block) / disc_align * disc_align)
+                    : ready;
+            const DiscRange block{from, w.predicted};
+            Step::predict(p_, step_data_, dt_, h_inv, pack, block);
+            w.predicted = from;
+            x.down_predicted[u].value.store(from, std::memory_order_release);
+            moved = true;
+            if (search_.block_past_limit(p_.s, h, block.begin, block.end)) return false;
+          }
+        }
+        std::size_t c = w.chunks;
+        while (c > c0 && first[(c - 1) * virial_chunk] >= w.predicted) --c;
+        if (c < w.chunks) {
+          KernelRun r =
+              kernel_run(c * virial_chunk, std::min(w.chunks * virial_chunk, m), dt_, h, l);
+          run_kernel_to<true>(r, r.end);
+          if (r.coincident) return false;
+          // (these entries come before those evaluated so far: the first of the deepest)
+          if (r.deepest.ratio >= w.run.deepest.ratio) w.run.deepest = r.deepest;
+          w.chunks = c;
+          moved = true;
+        }
+        std::size_t d = w.chunks > c0 ? std::size_t(reach[w.chunks - 1])
+                        : x.up_evaluated[u].value.load(std::memory_order_acquire) == E ? D
+                                                                                       : head;
+        d = std::max({d, w.predicted, D});
+        if (d >= w.corrected) continue;
+        const DiscRange block{d, w.corrected};
+        w.corrected = d;
+        moved = true;
+        if (correct_block(levels, u, block, h_inv, gather, pack)) {
+          down_waves_[u + 1].predicted = d;
+          x.down_predicted[u + 1].value.store(d, std::memory_order_release);
+          if (search_.block_past_limit(p_.s, h, block.begin, block.end)) return false;
+        }
+      }
+      wait_unless(moved, idle);
+    }
+    return true;
+  }
+  // A sweep's wait for the other thread, after a turn over its levels that moved nothing:
+  // a spin, and after about 1024 of them (some 25 us) a yield to the scheduler, so that a
+  // team on fewer free CPUs than threads does not crawl.
+  static void wait_unless(bool moved, unsigned& idle) {
+    if (moved) {
+      idle = 0;
+    } else if (++idle < 1024) {
+      parallel::pause();
+    } else {
+      std::this_thread::yield();
+    }
+  }
+  // A level's correct of a block of discs whose entries are all evaluated: their force sums
+  // first, then the stepper's pass, with the next level's predict where the stepper fuses
+  // the two (true: the block is then predicted at level u + 1).
+  bool correct_block(std::size_t levels, std::size_t u, DiscRange block, const Mat2& h_inv,
+                     const auto& gather, const auto& pack) {
+    // (Every level's force sums from this one loop, ahead of its stepper's pass: the exits
+    // of a disc's loops over its entries, which its entry counts set, are then predicted from
+    // the levels before, which passed the same discs a little earlier. Inlined in the
+    // steppers' passes, the last level's sums were a loop of their own, as dear as the first
+    // level's and 2-3x the others' (instrumented): 1.05-1.12x.)
+    for (std::size_t i = block.begin; i < block.end; ++i) gather(i);
+    if constexpr (fused_steps)
+      if (u + 1 < levels) {  // (this level's correct with the next one's predict)
+        Step::correct_predict(p_, step_data_, dt_, h_inv, NoDiscHook{}, NoDiscHook{}, pack, block);
+        return true;
+      }
+    Step::correct(p_, step_data_, dt_, h_inv, NoDiscHook{}, block);
+    return false;
   }
   // The state a round changes, saved at its start: what the steps read of the step before.
   struct RoundStart {
@@ -1501,8 +1672,25 @@ class Simulation {
     KernelRun run;
     std::size_t predicted = 0, chunks = 0, corrected = 0;
   };
+  // What the two threads of a round on a team (wave_pair) tell each other, per level: the
+  // first disc thread 1 has predicted (its predicted discs are [that, n)) and the entries
+  // thread 0's kernel has evaluated ([0, that)), each published after what it counts was
+  // written; whether the round is to be undone; and the split (thread 1's first disc and
+  // entry). A copy is a new exchange (a round's state is not copied).
+  struct WaveExchange {
+    struct alignas(64) Line {
+      std::atomic<std::size_t> value{0};
+    };
+    std::array<Line, wave_max_levels> down_predicted, up_evaluated;
+    alignas(64) std::atomic<bool> undo{false};
+    std::size_t disc = 0, entry = 0;
+    WaveExchange() = default;
+    WaveExchange(const WaveExchange&) noexcept {}
+    WaveExchange& operator=(const WaveExchange&) noexcept { return *this; }
+  };
   std::size_t wave_setting_ = automatic;  ///< set_wavefront
-  std::vector<Wave> waves_;
+  std::vector<Wave> waves_, down_waves_;  ///< a round's levels (down: a team's thread 1)
+  WaveExchange exchange_;
   RoundStart round_;
   WaveCounts wave_counts_;
   std::size_t built_at_ = 0;                     ///< the step of the list's latest build

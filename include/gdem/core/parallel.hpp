@@ -51,6 +51,14 @@ inline bool in_parallel() {
 }
 #endif
 
+/// One turn of a spinning wait (x86's `pause`, which lets the core's other work go on; none
+/// elsewhere).
+inline void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
+
 /// A barrier for the team of the enclosing parallel region: every thread of the team calls
 /// wait(), as with `omp barrier`, and it orders memory as `omp barrier` does (what a thread
 /// wrote before its wait() is seen by every thread after theirs). Arriving threads count on
@@ -89,9 +97,7 @@ class Barrier {
     }
     for (unsigned spins = 0; generation_.load(std::memory_order_acquire) == generation; ++spins) {
       if (spins < spin_limit) {
-#if defined(__x86_64__) || defined(__i386__)
-        __builtin_ia32_pause();
-#endif
+        pause();
       } else {
         generation_.wait(generation, std::memory_order_acquire);  // (sleeps until notified)
       }

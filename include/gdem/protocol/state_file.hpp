@@ -24,9 +24,8 @@ inline nlohmann::json mat_json(const Mat2& m) {
 
 /// {"format": "gdem-state", "version": 1, "density", "time", "h": [[hxx, hxy], [hyx, hyy]],
 ///  "h_dot", "discs": {"radius": [...], "s": [[sx, sy]...], "v": [[vx, vy]...],
-///  "omega": [...]}, "springs": [[i, j, u]...]} — s are reduced coordinates in [0,1)^2 (others are
-///  wrapped
-/// into it when read).
+///  "omega": [...]}, "springs": [[i, j, u]...]} — s are reduced coordinates in [0,1)^2
+///  (others are wrapped into it when read).
 inline nlohmann::json to_json(const State& st) {
   nlohmann::json d;
   d["radius"] = st.radius;

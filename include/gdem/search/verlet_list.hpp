@@ -131,6 +131,14 @@ class VerletList {
     return count > 0;
   }
 
+  /// The block test for the discs [begin, end) alone, with no exchange between a team's
+  /// threads: what each thread of a round of waves asks of the blocks it moves (one thread's,
+  /// or a team's, Simulation::set_wavefront), a round undone by any block's yes.
+  bool block_past_limit(const std::vector<Vec2>& s, const Mat2& h, std::size_t begin,
+                        std::size_t end) const {
+    return past_limit(s, h, begin, end) > 0;
+  }
+
   void build(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
              PairList& list) {
     if (adaptive_ && valid_ && noted_ && step_ >= built_step_) {  // (retired by its criterion)
