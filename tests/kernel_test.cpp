@@ -289,6 +289,21 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(a_teams_waves_are_the_step_by_step_run_bit_for_bit
   contact::LinearFrictionless::Params frictionless;
   frictionless.normal = {1e4, 0.7};
   waves_match_steps<Step>(contact::LinearFrictionless(frictionless), 2);
+  // More levels than the automatic choice's most, in a calmer sample whose list lasts long
+  // enough for such rounds.
+  const auto calm = [] {
+    auto sim = lively_sample<contact::LinearFrictional, Step>(frictional(), 80, 64);
+    for (auto& v : sim.particles().v) v *= 0.05;
+    sim.restart();
+    return sim;
+  };
+  auto step_by_step = calm(), waved = calm();
+  waved.set_threads(2);
+  waved.set_wavefront(20);
+  step_by_step.run(700);
+  waved.run(700);
+  require_same_run(step_by_step, waved);
+  BOOST_TEST(waved.wave_counts().rounds > 5u);
 }
 
 BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstring>
 #include <exception>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -275,7 +276,8 @@ class Simulation {
   /// 45369 to 5·10⁵, 10 at 10⁶ in the A-0 packing tiled), or one at a time where the
   /// list's entries span too much of the arrays (a mixed order): README, Scaling. Only where
   /// `wavefronts` (a fixed cell and the Verlet list). A team of two runs the same rounds, each
-  /// thread sweeping its half of the discs (wave_pair); a larger team steps one at a time.
+  /// thread sweeping its half of the discs (wave_pair), automatically from team_wave_min
+  /// (131072) discs on; a larger team steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
   /// Discs per block of a wave: the first level predicts this many at a time, and the levels
   /// after it follow in steps of about as many. Each visit of a level costs a kernel call, a
@@ -302,7 +304,8 @@ class Simulation {
   std::size_t wave_levels() const {
     if (!wavefronts || threads_ > 2) return 1;
     if (wave_setting_ == automatic) {
-      if (p_.size() < large_sample) return 1;
+      // (a team of two steps one at a time further up: each thread's half in its own caches)
+      if (p_.size() < (threads_ == 2 ? team_wave_min : large_sample)) return 1;
       // (each step trails the one before by about the list's widest entry and a block; a
       // list whose entries span much of the arrays leaves no room: one at a time)
       const std::size_t levels = wave_in_flight / (gather_.widest + wave_block);
@@ -656,6 +659,7 @@ class Simulation {
     WaveExchange& x = exchange_;
     team_barrier_.wait([&] {  // (the team's previous step has finished: its sums are read)
       save_round();
+      x.reserve(levels);
       const std::size_t n = p_.size(), m = pairs_.size();
       x.disc = n / 2 / disc_align * disc_align;
       x.entry =
@@ -905,6 +909,12 @@ class Simulation {
   // 5·10^5, 12 against 11: 1.001 (2026-12-21, late). Hence 50000: 10 and 12 steps there.
   static constexpr std::size_t wave_in_flight = 50000;
   static constexpr std::size_t wave_max_levels = 12;
+  // A team of two runs waves from this many discs on (wave_pair). Its two threads, each
+  // against the faster CPU's one thread with its default (waves), A-0 tiled, median segments,
+  // 3 rounds (2026-12-21, late): step by step 2.00 and waves 1.85 at N = 80656, 1.84 and 1.88
+  // at 181476, 1.23 and 1.88 at 504100, 1.18 and 1.86 at 988036; at N = 5041 waves lost
+  // (1.42 against 1.62 with 8 steps in flight).
+  static constexpr std::size_t team_wave_min = 4 * large_sample;
   // Rounds run only while the list's last life (the steps between its two latest builds) is
   // at least this many rounds long; otherwise the steps run one by one (a granular gas).
   static constexpr std::size_t wave_patience = 8;
@@ -1681,9 +1691,15 @@ class Simulation {
     struct alignas(64) Line {
       std::atomic<std::size_t> value{0};
     };
-    std::array<Line, wave_max_levels> down_predicted, up_evaluated;
+    std::unique_ptr<Line[]> down_predicted, up_evaluated;  // (one per level)
     alignas(64) std::atomic<bool> undo{false};
-    std::size_t disc = 0, entry = 0;
+    std::size_t levels = 0, disc = 0, entry = 0;
+    void reserve(std::size_t n) {  // (levels for a round of n steps; outside the sweeps)
+      if (n <= levels) return;
+      down_predicted = std::make_unique<Line[]>(n);
+      up_evaluated = std::make_unique<Line[]>(n);
+      levels = n;
+    }
     WaveExchange() = default;
     WaveExchange(const WaveExchange&) noexcept {}
     WaveExchange& operator=(const WaveExchange&) noexcept { return *this; }
