@@ -9,7 +9,8 @@ point, run alternately; prints a Markdown table and writes --csv FILE.
 process may use, and its speed-up over one thread: in each round one thread runs pinned to
 each of those CPUs in turn, and the team is compared with the faster of them (a virtual
 machine's CPUs differ in speed from minute to minute); the median over the rounds. The
-one-thread columns are then the medians over all the pinned runs.
+one-thread columns are then the medians over all the pinned runs. Both step one at a time
+unless --team-steps auto (each with the library's automatic steps in flight, its default).
 
 --wavefront L[,L2...]: also one thread with L steps in flight (gdem-bench --wavefront L, the
 same trajectory) at every point, each run right after the step-by-step one in each round: its
@@ -18,7 +19,8 @@ the library's own choice at each N (Simulation::set_wavefront; 1, one at a time,
 with the steps in flight it chose. Several: one set of columns each, in the same rounds.
 Usage: scaling.py --state FILE [--bench build/bench/gdem-bench] [--tiles 1,2,4,8,16,32]
                   [--runs 3] [--particle-steps 3e7] [--csv FILE] [--law frictional]
-                  [--integrator velocity_verlet] [--team 2 | --wavefront 4,auto]
+                  [--integrator velocity_verlet]
+                  [--team 2 [--team-steps plain|auto] | --wavefront 4,auto]
 (--law and --integrator as gdem-bench's: the study's own integrator is gear3.)"""
 import argparse
 import csv
@@ -44,6 +46,9 @@ def main():
     ap.add_argument("--integrator", default="velocity_verlet")
     ap.add_argument("--csv")
     ap.add_argument("--team", type=int, default=0, help="threads of a team to compare (0: none)")
+    ap.add_argument("--team-steps", choices=["plain", "auto"], default="plain",
+                    help="with --team: both one step at a time (plain), or both with the "
+                         "library's automatic steps in flight (auto: its default)")
     ap.add_argument("--wavefront", default="",
                     help="steps in flight of one-thread variants to compare, comma-separated"
                          " (2 or more, or auto: the library's choice)")
@@ -84,10 +89,11 @@ def main():
         for _ in range(a.runs):
             for order in runs:
                 if a.team > 1:
-                    single = [bench(k, order, steps, cpu) for cpu in cpus]
+                    w = "auto" if a.team_steps == "auto" else 0
+                    single = [bench(k, order, steps, cpu, wavefront=w) for cpu in cpus]
                     runs[order] += single
                     best = max(r["particle_steps_per_second"] for r in single)
-                    team[order].append(bench(k, order, steps, threads=a.team)[
+                    team[order].append(bench(k, order, steps, threads=a.team, wavefront=w)[
                         "particle_steps_per_second"] / best)
                 else:
                     for v in variants or [None]:  # (a plain run before each variant's)
