@@ -658,7 +658,8 @@ class Simulation {
   bool wave_pair(std::size_t levels, std::size_t t) {
     WaveExchange& x = exchange_;
     team_barrier_.wait([&] {  // (the team's previous step has finished: its sums are read)
-      save_round();
+      size_round();
+      round_.stepper = step_data_;
       x.reserve(levels);
       const std::size_t n = p_.size(), m = pairs_.size();
       x.disc = n / 2 / disc_align * disc_align;
@@ -670,6 +671,11 @@ class Simulation {
       }
       x.undo.store(false, std::memory_order_relaxed);
     });
+    // (each thread saves its own part: what it alone writes in the round)
+    if (t == 0)
+      save_round_part({0, x.disc}, {0, x.entry});
+    else
+      save_round_part({x.disc, p_.size()}, {x.entry, pairs_.size()});
     const bool done =
         t == 0 ? sweep_up(levels, x.disc, x.entry, &x) : sweep_down(levels, x.disc, x.entry, x);
     if (!done) x.undo.store(true, std::memory_order_relaxed);  // (the other stops too)
@@ -870,15 +876,37 @@ class Simulation {
     HistoryStore history;
   };
   void save_round() {
-    round_.s = p_.s;
-    round_.v = p_.v;
-    round_.f = p_.f;
-    if constexpr (rotating) {
-      round_.omega = p_.angular.omega;
-      round_.torque = p_.angular.torque;
-    }
+    size_round();
     round_.stepper = step_data_;
-    if constexpr (stores_history) round_.history = history_;
+    save_round_part({0, p_.size()}, {0, pairs_.size()});
+  }
+  // The discs' values of [discs) and the entries' histories of [entries): what a thread of a
+  // team saves of its own part of a round, which no other thread writes (wave_pair; the
+  // saved arrays sized first, and the stepper's data saved whole, by one thread).
+  void save_round_part(DiscRange discs, DiscRange entries) {
+    const auto part = [](const auto& from, auto& to, DiscRange r) {
+      std::copy(from.begin() + std::ptrdiff_t(r.begin), from.begin() + std::ptrdiff_t(r.end),
+                to.begin() + std::ptrdiff_t(r.begin));
+    };
+    part(p_.s, round_.s, discs);
+    part(p_.v, round_.v, discs);
+    part(p_.f, round_.f, discs);
+    if constexpr (rotating) {
+      part(p_.angular.omega, round_.omega, discs);
+      part(p_.angular.torque, round_.torque, discs);
+    }
+    if constexpr (stores_history) part(history_, round_.history, entries);
+  }
+  // Sizes the saved arrays (one thread, before a team saves its parts).
+  void size_round() {
+    round_.s.resize(p_.size());
+    round_.v.resize(p_.size());
+    round_.f.resize(p_.size());
+    if constexpr (rotating) {
+      round_.omega.resize(p_.size());
+      round_.torque.resize(p_.size());
+    }
+    if constexpr (stores_history) round_.history.resize(pairs_.size());
   }
   bool undo_round() {
     ++wave_counts_.undone;
