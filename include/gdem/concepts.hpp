@@ -215,12 +215,13 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
 /// return after every thread of the team has called it (a true answer is followed by the
 /// driver's own barrier, then the rebuild). Optional: `s.needs_rebuild(pos, h, begin, end)`,
 /// the same test for discs [begin, end) alone (true for every block where the whole test
-/// would be true for the list or the cell as a whole), which lets one thread run steps as
-/// waves (Simulation::set_wavefront) with `s.block_past_limit(pos, h, begin, end)`, the answer
-/// for those discs alone; in a team stepping one step at a time the driver calls
-/// `needs_rebuild(pos, h, begin, end)` instead, each thread with the block of discs it has just
-/// moved, and every thread must get the answer for the whole. Optional: `s.note_step(step)`, told the driver's step
-/// count before each build (VerletList chooses its inner skin from the lists' lives).
+/// would be true for the list or the cell as a whole): in a team stepping one step at a time
+/// the driver calls it instead, each thread with the block of discs it has just moved, and
+/// every thread must get the answer for the whole. With it, `s.block_past_limit(pos, h,
+/// begin, end)`, the answer for those discs alone with no exchange between threads, lets
+/// steps run as waves (Simulation::set_wavefront, on one thread or a team of two).
+/// Optional: `s.note_step(step)`, told the driver's step count before each build (VerletList
+/// chooses its inner skin from the lists' lives).
 template <class S>
 concept NeighbourSearch = requires(S& s, const S& cs, const std::vector<Vec2>& pos,
                                    const std::vector<double>& radius, const Mat2& h,
