@@ -307,8 +307,8 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(a_teams_waves_are_the_step_by_step_run_bit_for_bit
 }
 
 BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
-  // The default, automatic: one step at a time below 32768 discs (measured slower there); a
-  // setting of 0 or 1 is one at a time.
+  // The default, automatic: one step at a time below Simulation::wave_min (65536) discs
+  // (measured slower there); a setting of 0 or 1 is one at a time.
   using Law = contact::LinearFrictional;
   using Step = integrate::VelocityVerlet;
   auto sim = lively_sample<Law, Step>(frictional(), 40, 50, true, 0.05);
@@ -333,9 +333,13 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
     BOOST_TEST(s.widest_entry() == w);
     return w;
   };
-  const auto square = lively_sample<Law, Step>(frictional(), 200, 200, true, 0.05);
-  const auto wide = lively_sample<Law, Step>(frictional(), 2000, 20, true, 0.05);
-  const auto mixed = lively_sample<Law, Step>(frictional(), 200, 200, false, 0.05);
+  const auto below = lively_sample<Law, Step>(frictional(), 250, 250, true, 0.05);
+  BOOST_TEST_REQUIRE(below.particles().size() < Sim::wave_min);
+  BOOST_TEST(below.wave_levels() == 1u);
+  const auto square = lively_sample<Law, Step>(frictional(), 300, 300, true, 0.05);
+  const auto wide = lively_sample<Law, Step>(frictional(), 4500, 20, true, 0.05);
+  const auto mixed = lively_sample<Law, Step>(frictional(), 300, 300, false, 0.05);
+  BOOST_TEST_REQUIRE(square.particles().size() >= Sim::wave_min);
   BOOST_TEST_MESSAGE("widest entries: square " << widest(square) << ", wide " << widest(wide)
                                                << ", mixed " << widest(mixed));
   BOOST_TEST(widest(square) < widest(wide));

@@ -271,14 +271,21 @@ class Simulation {
   /// spatial order (each disc's neighbours near it in the arrays: protocol::spatial_order):
   /// a round holds about `levels` times the discs that the list's widest entry and a block
   /// (wave_block) span. 0 or 1: one step at a time; `automatic` (the default): one at a time below
-  /// gdem::large_sample discs (where the state is in the caches anyway and a round's bookkeeping
-  /// costs 3-12 %), and above as many as keep about 50000 discs in a round, 2 to 12 (12 at N =
-  /// 45369 to 5·10⁵, 10 at 10⁶ in the A-0 packing tiled), or one at a time where the
+  /// wave_min (65536) discs (where the state is near enough in the caches and a round's
+  /// bookkeeping costs up to 12 %), and above as many as keep about 50000 discs in a round, 2 to 12
+  /// (12 at N = 80656 to 5·10⁵, 10 at 10⁶ in the A-0 packing tiled), or one at a time where the
   /// list's entries span too much of the arrays (a mixed order): README, Scaling. Only where
   /// `wavefronts` (a fixed cell and the Verlet list). A team of two runs the same rounds, each
   /// thread sweeping its half of the discs (wave_pair), automatically from team_wave_min
   /// (131072) discs on; a larger team steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
+  /// One thread runs waves from this many discs on (the automatic choice, wave_levels). Same-run
+  /// A/B of the automatic waves against one step at a time, A-0 tiled, 6 alternations
+  /// (2026-12-24): at N = 45369 0.897 and 0.908 on CPUs 0 and 1, Gear 0.885; at 80656 1.190,
+  /// Gear 1.295. Waves had paid at 45369 until the spatial order's rows became shorter from
+  /// gdem::large_sample on (protocol::row_height), which made the steps one at a time there
+  /// 1.5x faster (13.4 against 19.8-20.6 ns per particle-step).
+  static constexpr std::size_t wave_min = 2 * large_sample;
   /// Discs per block of a wave: the first level predicts this many at a time, and the levels
   /// after it follow in steps of about as many. Each visit of a level costs a kernel call, a
   /// search, a force-sum loop, a pass and a rebuild test, so small blocks pay that often:
@@ -305,7 +312,7 @@ class Simulation {
     if (!wavefronts || threads_ > 2) return 1;
     if (wave_setting_ == automatic) {
       // (a team of two steps one at a time further up: each thread's half in its own caches)
-      if (p_.size() < (threads_ == 2 ? team_wave_min : large_sample)) return 1;
+      if (p_.size() < (threads_ == 2 ? team_wave_min : wave_min)) return 1;
       // (each step trails the one before by about the list's widest entry and a block; a
       // list whose entries span much of the arrays leaves no room: one at a time)
       const std::size_t levels = wave_in_flight / (gather_.widest + wave_block);
@@ -921,7 +928,7 @@ class Simulation {
     if constexpr (stores_history) history_ = round_.history;
     return false;
   }
-  // The automatic choice of steps in flight (set_wavefront): from gdem::large_sample discs on, as
+  // The automatic choice of steps in flight (set_wavefront): from wave_min discs on, as
   // many as keep about wave_in_flight discs in a round, 2 to wave_max_levels. Measured on the
   // A-0 packing tiled (frictional Verlet, native build, one CPU of this project's VM: 1 MB
   // L2; docs/performance.md, "Steps in flight"): waves paid from 45369 discs on, not at

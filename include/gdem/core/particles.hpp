@@ -14,8 +14,9 @@ namespace gdem {
 
 /// Discs from which a sample outgrows the caches of a core here (about 450 bytes a disc with
 /// its list entries: 20 MB at N = 45369). The one threshold of the large-sample rules: the
-/// spatial order's shorter rows (protocol::row_height) and the automatic choice of waves
-/// (Simulation::wave_levels) start there.
+/// spatial order's shorter rows (protocol::row_height) start there, and the automatic choice
+/// of waves (Simulation::wave_levels) at twice it, where they pay with those rows
+/// (Simulation::wave_min), for a team of two at four times (Simulation::team_wave_min).
 inline constexpr std::size_t large_sample = 32768;
 
 /// Angular state of the discs. Empty unless the contact law produces torques: a frictionless
