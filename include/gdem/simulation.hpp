@@ -665,8 +665,7 @@ class Simulation {
   bool wave_pair(std::size_t levels, std::size_t t) {
     WaveExchange& x = exchange_;
     team_barrier_.wait([&] {  // (the team's previous step has finished: its sums are read)
-      size_round();
-      round_.stepper = step_data_;
+      begin_round();
       x.reserve(levels);
       const std::size_t n = p_.size(), m = pairs_.size();
       x.disc = n / 2 / disc_align * disc_align;
@@ -883,8 +882,7 @@ class Simulation {
     HistoryStore history;
   };
   void save_round() {
-    size_round();
-    round_.stepper = step_data_;
+    begin_round();
     save_round_part({0, p_.size()}, {0, pairs_.size()});
   }
   // The discs' values of [discs) and the entries' histories of [entries): what a thread of a
@@ -904,8 +902,10 @@ class Simulation {
     }
     if constexpr (stores_history) part(history_, round_.history, entries);
   }
-  // Sizes the saved arrays (one thread, before a team saves its parts).
-  void size_round() {
+  // Sizes the saved arrays and saves the stepper's data (one thread, before a team saves its
+  // parts).
+  void begin_round() {
+    round_.stepper = step_data_;
     round_.s.resize(p_.size());
     round_.v.resize(p_.size());
     round_.f.resize(p_.size());
