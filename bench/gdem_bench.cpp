@@ -26,7 +26,7 @@ namespace {
 
 struct Options {
   std::string state, dump, order = "sorted";
-  int tile = 1;
+  int tile = 1, tile_y = 1;  // K x M copies (--tile K: K x K)
   std::string law = "frictional", integrator = "velocity_verlet", search = "verlet", cell = "fixed";
   long steps = 2000;
   long segments = 1;  // the timed steps as this many runs, each timed
@@ -39,14 +39,15 @@ struct Options {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(
       stderr,
-      "%s\nusage: gdem-bench --state FILE [--tile K] [--order sorted|file|shuffled]\n"
+      "%s\nusage: gdem-bench --state FILE [--tile K|KxM] [--order sorted|file|shuffled]\n"
       "  [--law frictional|frictionless]\n"
       "  [--integrator gear3|velocity_verlet|symplectic_euler] [--search verlet|cell]\n"
       "  [--cell fixed|shear] [--steps S] [--threads 1] [--wavefront auto|L] [--mu MU]\n"
       "  [--kappa K] [--zeta Z] [--dt-factor F] [--skin D] [--inner-skin D|auto]\n"
       "  [--inertial-number I] [--segments K] [--dump FILE]\n"
       "Runs S steps from the state (a gdem state or a LAMMPS data file; tiled K x K: N K^2\n"
-      "discs, the same packing) and prints {particle_steps_per_second, steps, wall_seconds,\n"
+      "discs, the same packing; KxM: K along the cell's first side, M along its second, a\n"
+      "strip where K != M) and prints {particle_steps_per_second, steps, wall_seconds,\n"
       "contacts, peak_rss_mb, ...}. --dump FILE first writes, from a separate run, the forces\n"
       "and torques after step 1 and the positions after step 100 (JSON, for comparisons).\n"
       "--order: the discs in spatial order (the default: rows of cells one mean diameter\n"
@@ -83,9 +84,15 @@ Options parse(int argc, char** argv) {
       o.state = v;
     else if (a == "--dump")
       o.dump = v;
-    else if (a == "--tile")
-      o.tile = int(num());
-    else if (a == "--order")
+    else if (a == "--tile") {
+      // K (K x K copies) or KxM (K along the cell's first side, M along its second)
+      char* end = nullptr;
+      const long kx = std::strtol(v.c_str(), &end, 10);
+      const long ky = *end == 'x' ? std::strtol(end + 1, &end, 10) : kx;
+      if (end == v.c_str() || *end) usage("not K or KxM: --tile " + v);
+      o.tile = int(std::clamp(kx, 0L, 1L << 20));
+      o.tile_y = int(std::clamp(ky, 0L, 1L << 20));
+    } else if (a == "--order")
       o.order = v;
     else if (a == "--law")
       o.law = v;
@@ -121,7 +128,7 @@ Options parse(int argc, char** argv) {
       usage("unknown option " + a);
   }
   if (o.state.empty()) usage("--state is required");
-  if (o.tile < 1 || o.steps < 1) usage("--tile and --steps must be positive");
+  if (o.tile < 1 || o.tile_y < 1 || o.steps < 1) usage("--tile and --steps must be positive");
   if (o.segments < 1 || o.segments > o.steps || o.steps % o.segments != 0)
     usage("--segments must divide --steps");
   if (o.threads < 1) usage("--threads must be at least 1");
@@ -134,17 +141,20 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
-// The state repeated K x K times: an exact periodic copy (same contacts per disc).
-protocol::State tiled(const protocol::State& s, int k) {
-  if (k == 1) return s;
+// The state repeated K x M times (K along the cell's first side, M along its second): an
+// exact periodic copy (same contacts per disc).
+protocol::State tiled(const protocol::State& s, int k, int m) {
+  if (k == 1 && m == 1) return s;
   protocol::State t;
   t.density = s.density;
-  t.h = s.h * double(k);
+  t.h = s.h;
+  t.h.col(0) *= double(k);
+  t.h.col(1) *= double(m);
   for (int a = 0; a < k; ++a)
-    for (int b = 0; b < k; ++b)
+    for (int b = 0; b < m; ++b)
       for (std::size_t i = 0; i < s.size(); ++i) {
         t.radius.push_back(s.radius[i]);
-        t.s.push_back((s.s[i] + Vec2(a, b)) / double(k));
+        t.s.push_back(Vec2((s.s[i].x() + a) / double(k), (s.s[i].y() + b) / double(m)));
         t.v.push_back(s.v[i]);
         t.omega.push_back(s.omega[i]);
       }
@@ -311,7 +321,7 @@ nlohmann::json with_stepper(const Options& o, const protocol::State& st) {
 int main(int argc, char** argv) {
   const Options o = parse(argc, argv);
   try {
-    const auto st = reordered(tiled(protocol::read_state(o.state), o.tile), o.order);
+    const auto st = reordered(tiled(protocol::read_state(o.state), o.tile, o.tile_y), o.order);
     const auto out = o.law == "frictional" ? with_stepper<contact::LinearFrictional>(o, st)
                                            : with_stepper<contact::LinearFrictionless>(o, st);
     std::printf("%s\n", out.dump().c_str());
