@@ -288,6 +288,7 @@ nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Sea
           {"wavefront", sim.wave_levels()},
           {"wave_rounds", sim.wave_counts().rounds},
           {"wave_rounds_undone", sim.wave_counts().undone},
+          {"wave_rounds_stepped", sim.wave_counts().stepped},
           {"order", o.order},
           {"dt", dt}};
 }

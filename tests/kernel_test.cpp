@@ -307,8 +307,8 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(a_teams_waves_are_the_step_by_step_run_bit_for_bit
 }
 
 BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
-  // The default, automatic: one step at a time below Simulation::wave_min (65536) discs
-  // (measured slower there); a setting of 0 or 1 is one at a time.
+  // The default, automatic: one step at a time below Simulation::wave_trial_min (16384) discs
+  // (the state in the caches); a setting of 0 or 1 is one at a time.
   using Law = contact::LinearFrictional;
   using Step = integrate::VelocityVerlet;
   auto sim = lively_sample<Law, Step>(frictional(), 40, 50, true, 0.05);
@@ -333,8 +333,8 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
     BOOST_TEST(s.widest_entry() == w);
     return w;
   };
-  const auto below = lively_sample<Law, Step>(frictional(), 250, 250, true, 0.05);
-  BOOST_TEST_REQUIRE(below.particles().size() < Sim::wave_min);
+  const auto below = lively_sample<Law, Step>(frictional(), 125, 125, true, 0.05);
+  BOOST_TEST_REQUIRE(below.particles().size() < Sim::wave_trial_min);
   BOOST_TEST(below.wave_levels() == 1u);
   const auto square = lively_sample<Law, Step>(frictional(), 300, 300, true, 0.05);
   const auto wide = lively_sample<Law, Step>(frictional(), 4500, 20, true, 0.05);
@@ -347,6 +347,40 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
   BOOST_TEST(wide.wave_levels() >= 2u);
   BOOST_TEST(square.wave_levels() <= 12u);
   BOOST_TEST(mixed.wave_levels() == 1u);
+}
+
+BOOST_AUTO_TEST_CASE(the_automatic_choice_times_both_ways_between_its_thresholds) {
+  // From wave_trial_min to wave_min discs the automatic choice runs whole rounds as waves and
+  // the same steps one at a time in turn, timed, wave_trial_rounds of each, then keeps the
+  // faster: whichever it takes, the trajectory is the step-by-step one bit for bit.
+  using Law = contact::LinearFrictional;
+  using Step = integrate::VelocityVerlet;
+  const auto calm = [] {
+    auto sim = lively_sample<Law, Step>(frictional(), 130, 130, true, 0.05);
+    for (auto& v : sim.particles().v) v *= 0.05;
+    sim.restart();
+    return sim;
+  };
+  auto step_by_step = calm(), automatic = calm();
+  using Sim = decltype(automatic);
+  BOOST_TEST_REQUIRE(automatic.particles().size() >= Sim::wave_trial_min);
+  BOOST_TEST_REQUIRE(automatic.particles().size() < Sim::wave_min);
+  BOOST_TEST(automatic.wave_levels() >= 2u);
+  step_by_step.set_wavefront(0);
+  const std::size_t trial =
+      Sim::wave_trial_rounds * (1 + Sim::wave_trial_burst) * automatic.wave_levels();
+  for (std::size_t n : {trial, std::size_t(37)}) {
+    step_by_step.run(n);
+    automatic.run(n);
+    require_same_run(step_by_step, automatic);
+  }
+  const auto& c = automatic.wave_counts();
+  BOOST_TEST_MESSAGE("the trial: " << c.rounds << " rounds as waves (" << c.undone << " undone), "
+                                   << c.stepped << " stepped one at a time");
+  BOOST_TEST(c.rounds >= Sim::wave_trial_rounds);
+  BOOST_TEST(c.stepped >= Sim::wave_trial_rounds * Sim::wave_trial_burst);
+  BOOST_TEST(step_by_step.wave_counts().rounds == 0u);
+  BOOST_TEST(step_by_step.wave_counts().stepped == 0u);
 }
 
 BOOST_AUTO_TEST_CASE(waves_need_a_fixed_cell_and_a_block_rebuild_test) {

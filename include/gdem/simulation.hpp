@@ -271,10 +271,11 @@ class Simulation {
   /// spatial order (each disc's neighbours near it in the arrays: protocol::spatial_order):
   /// a round holds about `levels` times the discs that the list's widest entry and a block
   /// (wave_block) span. 0 or 1: one step at a time; `automatic` (the default): one at a time below
-  /// wave_min (65536) discs (where the state is near enough in the caches and a round's
-  /// bookkeeping costs up to 12 %), and above as many as keep about 50000 discs in a round, 2 to 12
-  /// (12 at N = 80656 to 5·10⁵, 10 at 10⁶ in the A-0 packing tiled), or one at a time where the
-  /// list's entries span too much of the arrays (a mixed order): README, Scaling. Only where
+  /// wave_trial_min (16384) discs (the state near enough in the caches), from wave_min (65536)
+  /// on as many as keep about 50000 discs in a round, 2 to 12 (12 at N = 80656 to 5·10⁵, 10 at
+  /// 10⁶ in the A-0 packing tiled), and between the two whichever of the two is faster, timed
+  /// (WaveTrial: there it depends on the sample); one at a time where the list's entries span
+  /// too much of the arrays (a mixed order): README, Scaling. Only where
   /// `wavefronts` (a fixed cell and the Verlet list). A team of two runs the same rounds, each
   /// thread sweeping its half of the discs (wave_pair), automatically from team_wave_min
   /// (131072) discs on; a larger team steps one at a time.
@@ -286,6 +287,18 @@ class Simulation {
   /// gdem::large_sample on (protocol::row_height), which made the steps one at a time there
   /// 1.5x faster (13.4 against 19.8-20.6 ns per particle-step).
   static constexpr std::size_t wave_min = 2 * large_sample;
+  /// From this many discs on, up to wave_min, one thread's automatic choice times rounds of
+  /// waves against the same steps one at a time and takes the faster (WaveTrial). Which wins
+  /// there depends on the sample, not only on N. Same binary, CPU 1, ns per particle-step
+  /// (2026-12-24; docs/performance.md, "Samples whose rows do not repeat"): the A-0 packing
+  /// tiled 3 x 3 (45369 discs) 10.4-11.8 one at a time against 12.7-12.9 with 12 steps in
+  /// flight; tiled 1 x 9, a strip one copy wide whose rows do not repeat as a tiled square's
+  /// do (a sample prepared at that size is more like it), 18.7-19.8 against 13.2 (17.9 once);
+  /// 1 x 4 (20164) 15.7-18.9 against 12.2-13.1. At 1 x 3 (15123) one at a time ran as at 5041.
+  static constexpr std::size_t wave_trial_min = large_sample / 2;
+  /// Runs of each way that the trial times before it chooses (WaveTrial): a round as waves,
+  /// or wave_trial_burst rounds' steps one at a time.
+  static constexpr std::size_t wave_trial_rounds = 4, wave_trial_burst = 4;
   /// Discs per block of a wave: the first level predicts this many at a time, and the levels
   /// after it follow in steps of about as many. Each visit of a level costs a kernel call, a
   /// search, a force-sum loop, a pass and a rebuild test, so small blocks pay that often:
@@ -312,7 +325,7 @@ class Simulation {
     if (!wavefronts || threads_ > 2) return 1;
     if (wave_setting_ == automatic) {
       // (a team of two steps one at a time further up: each thread's half in its own caches)
-      if (p_.size() < (threads_ == 2 ? team_wave_min : wave_min)) return 1;
+      if (p_.size() < (threads_ == 2 ? team_wave_min : wave_trial_min)) return 1;
       // (each step trails the one before by about the list's widest entry and a block; a
       // list whose entries span much of the arrays leaves no room: one at a time)
       const std::size_t levels = wave_in_flight / (gather_.widest + wave_block);
@@ -322,8 +335,10 @@ class Simulation {
   }
   /// Rounds run as waves, and rounds undone and stepped one by one (a rebuild of the list, or
   /// a pair with no normal, met by one of their steps), since construction.
+  /// `stepped`: rounds' steps that the automatic choice stepped one at a time, in its trial or
+  /// as its choice (WaveTrial).
   struct WaveCounts {
-    std::size_t rounds = 0, undone = 0;
+    std::size_t rounds = 0, undone = 0, stepped = 0;
   };
   const WaveCounts& wave_counts() const { return wave_counts_; }
 
@@ -632,11 +647,23 @@ class Simulation {
         // (a round pays where the list lasts: one undone by a rebuild is lost work; every
         // thread of a team decides alike: the list and its life change only in a team's step)
         const bool lasting = list_life_ >= wave_patience * levels;
-        if (levels < 2 || !lasting || !(team == 1 ? wave(levels) : wave_pair(levels, t))) {
-          steps_in_team(levels, error, false);
+        // (below wave_min one thread's automatic choice times whole rounds both ways)
+        const bool timed = team == 1 && lasting && levels > 1 && levels == wave_levels() &&
+                           wave_setting_ == automatic && p_.size() < wave_min;
+        const bool waves = !timed || trial_.waves_next();
+        // (one at a time, several rounds' steps in one run: a run's first predict and last
+        // correct are passes of their own, which in runs of one round's steps cost about 5 %)
+        const std::size_t steps =
+            waves ? levels : std::min(n - done, levels * trial_.rounds_one_at_a_time());
+        const std::uint64_t t0 = timed ? parallel::ticks() : 0;
+        if (levels < 2 || !lasting || !waves ||
+            !(team == 1 ? wave(levels) : wave_pair(levels, t))) {
+          if (!waves) wave_counts_.stepped += steps / levels;
+          steps_in_team(steps, error, false);
           if (error || coincident_in_team(team)) return;  // (thrown by run)
         }
-        done += levels;
+        if (timed) trial_.note(waves, parallel::ticks() - t0, steps, levels);
+        done += steps;
       }
     } catch (...) {
       error = std::current_exception();
@@ -953,6 +980,41 @@ class Simulation {
   // Rounds run only while the list's last life (the steps between its two latest builds) is
   // at least this many rounds long; otherwise the steps run one by one (a granular gas).
   static constexpr std::size_t wave_patience = 8;
+  // The automatic choice's trial (one thread, wave_trial_min to wave_min discs): a round as
+  // waves and wave_trial_burst rounds' steps one at a time, in turn, each timed in ticks per
+  // step, until each way has wave_trial_rounds; the faster by its median (a run that the
+  // machine stalled moves a median less than a sum) is then taken for wave_trial_life rounds'
+  // steps, and the trial starts again (the machine's phase and the list move). Either way the
+  // trajectory is the same bit for bit: only the speed depends on the timing.
+  static constexpr std::size_t wave_trial_life = 400;
+  struct WaveTrial {
+    std::array<std::array<double, wave_trial_rounds>, 2> per_step{};  // [waves, one at a time]
+    std::array<std::size_t, 2> count{};
+    int choice = -1;        // -1 trying; 0 waves; 1 one at a time
+    std::size_t since = 0;  // rounds' steps since the choice
+    bool waves_next() const { return choice >= 0 ? choice == 0 : count[0] <= count[1]; }
+    // (how many rounds' steps the next run one at a time takes)
+    std::size_t rounds_one_at_a_time() const {
+      return choice < 0 ? wave_trial_burst : wave_trial_life - since;
+    }
+    // A timed run of `steps` steps (`waves`: one round; otherwise one at a time), rounds of
+    // `levels` steps.
+    void note(bool waves, std::uint64_t ticks, std::size_t steps, std::size_t levels) {
+      if (choice >= 0) {
+        if ((since += steps / levels) >= wave_trial_life) *this = WaveTrial{};
+        return;
+      }
+      if (!waves && steps < wave_trial_burst * levels) return;  // (cut short by the run's end)
+      const int way = waves ? 0 : 1;
+      per_step[way][count[way]++] = double(ticks) / double(steps);
+      if (count[0] == wave_trial_rounds && count[1] == wave_trial_rounds)
+        choice = median(per_step[0]) <= median(per_step[1]) ? 0 : 1;
+    }
+    static double median(std::array<double, wave_trial_rounds> x) {
+      std::sort(x.begin(), x.end());
+      return 0.5 * (x[(wave_trial_rounds - 1) / 2] + x[wave_trial_rounds / 2]);
+    }
+  };
 
   // One set of sums per thread (the virial, the deepest contact, a coincident pair); each
   // kernel call resets its own.
@@ -1744,6 +1806,7 @@ class Simulation {
   WaveExchange exchange_;
   RoundStart round_;
   WaveCounts wave_counts_;
+  WaveTrial trial_;
   std::size_t built_at_ = 0;                     ///< the step of the list's latest build
   std::size_t list_life_ = std::size_t(-1) / 2;  ///< steps between its two latest (long at first)
   std::size_t team_ = 1;  ///< the size of the last team (set by its thread 0)
