@@ -17,6 +17,11 @@ same trajectory) at every point, each run right after the step-by-step one in ea
 ns per particle-step (median) and its speed-up (the median of the rounds' ratios). L = auto:
 the library's own choice at each N (Simulation::set_wavefront; 1, one at a time, at small N),
 with the steps in flight it chose. Several: one set of columns each, in the same rounds.
+
+--tiles takes K (K x K copies) or KxM (gdem-bench --tile KxM: K copies along the cell's first
+side, M along its second). A strip one copy wide (1xM) has rows that do not repeat, as a
+sample prepared at its size; a tiled square repeats each row K times (docs/performance.md,
+"Samples whose rows do not repeat").
 Usage: scaling.py --state FILE [--bench build/bench/gdem-bench] [--tiles 1,2,4,8,16,32]
                   [--runs 3] [--particle-steps 3e7] [--csv FILE] [--law frictional]
                   [--integrator velocity_verlet]
@@ -65,8 +70,14 @@ def main():
         n0 = len(json.load(f)["discs"]["radius"])
     cpus = sorted(os.sched_getaffinity(0))
 
+    def copies(tile):  # (K or KxM: the number of copies)
+        kx, _, ky = tile.partition("x")
+        if not kx.isdigit() or not (ky or kx).isdigit() or int(kx) < 1 or int(ky or kx) < 1:
+            ap.error(f"--tiles {tile}: K or KxM, positive")
+        return int(kx) * int(ky or kx)
+
     def bench(k, order, steps, cpu=None, threads=1, wavefront=0):
-        r = subprocess.run([a.bench, "--state", a.state, "--tile", str(k), "--order", order,
+        r = subprocess.run([a.bench, "--state", a.state, "--tile", k, "--order", order,
                             "--steps", str(steps), "--law", a.law, "--integrator", a.integrator,
                             "--threads", str(threads),
                             "--wavefront", str(wavefront)],
@@ -78,8 +89,11 @@ def main():
         return json.loads(r.stdout.strip().splitlines()[-1])
 
     rows = []
-    for k in [int(t) for t in a.tiles.split(",")]:
-        n = n0 * k * k
+    tiles = a.tiles.split(",")
+    for t in tiles:
+        copies(t)  # (every spec checked before the first run)
+    for k in tiles:
+        n = n0 * copies(k)
         steps = max(20, int(a.particle_steps / n))
         runs = {o: [] for o in a.orders.split(",")}
         team = {o: [] for o in runs}  # (the team's speed over the faster pinned thread)
@@ -105,7 +119,7 @@ def main():
                                               runs[order][-1]["particle_steps_per_second"])
         for order, rs in runs.items():
             rate = statistics.median(r["particle_steps_per_second"] for r in rs)
-            rows.append(dict(n=n, order=order, steps=steps, particle_steps_per_second=rate,
+            rows.append(dict(n=n, tile=k, order=order, steps=steps, particle_steps_per_second=rate,
                              ns_per_particle_step=1e9 / rate,
                              contacts_per_disc=rs[0]["contacts"] / n,
                              peak_rss_mb=max(r["peak_rss_mb"] for r in rs)))
@@ -124,12 +138,15 @@ def main():
                                  f"waves_{v}_speedup_max": max(g),
                                  f"waves_{v}_peak_rss_mb": max(r["peak_rss_mb"] for r in ws)})
     base = {r["order"]: r["ns_per_particle_step"] for r in rows if r["n"] == n0}
+    if not base:
+        sys.exit(f"scaling: no point at N = {n0} (tile 1) to compare with")
     extra = f" {a.team} threads / 1 (range) |" if a.team > 1 else ""
     for v in variants:
         extra += (f" {v} in flight: steps | ns per particle-step | relative to N = {n0} |"
                   " speed-up (range) |")
-    print("| N | order | ns per particle-step | relative to N = %d | peak RSS (MB) |" % n0 + extra)
-    print("| --- | --- | --- | --- | --- |" + " --- |" * extra.count("|"))
+    print("| N | tile | order | ns per particle-step | relative to N = %d | peak RSS (MB) |" % n0 +
+          extra)
+    print("| --- | --- | --- | --- | --- | --- |" + " --- |" * extra.count("|"))
     for r in rows:
         r["relative"] = r["ns_per_particle_step"] / base[r["order"]]
         t = (f" {r['team_speedup']:.2f} ({r['team_speedup_min']:.2f}-{r['team_speedup_max']:.2f}) |"
@@ -140,7 +157,7 @@ def main():
                   f" {r[w + 'ns_per_particle_step'] / base[r['order']]:.2f} |"
                   f" {r[w + 'speedup']:.2f} ({r[w + 'speedup_min']:.2f}-"
                   f"{r[w + 'speedup_max']:.2f}) |")
-        print(f"| {r['n']} | {r['order']} | {r['ns_per_particle_step']:.1f} | "
+        print(f"| {r['n']} | {r['tile']} | {r['order']} | {r['ns_per_particle_step']:.1f} | "
               f"{r['relative']:.2f} | {r['peak_rss_mb']:.0f} |" + t)
     if a.csv:
         with open(a.csv, "w", newline="") as f:
