@@ -350,9 +350,10 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
 }
 
 BOOST_AUTO_TEST_CASE(the_automatic_choice_times_both_ways_between_its_thresholds) {
-  // From wave_trial_min to wave_min discs the automatic choice runs whole rounds as waves and
-  // the same steps one at a time in turn, timed, wave_trial_rounds of each, then keeps the
-  // faster: whichever it takes, the trajectory is the step-by-step one bit for bit.
+  // From wave_trial_min to wave_min discs the automatic choice runs a round as waves and
+  // wave_trial_burst rounds' steps one at a time in turn, timed, wave_trial_rounds runs of
+  // each, then keeps the faster: whichever it takes, the trajectory is the step-by-step one
+  // bit for bit.
   using Law = contact::LinearFrictional;
   using Step = integrate::VelocityVerlet;
   const auto calm = [] {
