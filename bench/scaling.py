@@ -90,8 +90,8 @@ def main():
 
     rows = []
     tiles = a.tiles.split(",")
-    for t in tiles:
-        copies(t)  # (every spec checked before the first run)
+    if 1 not in [copies(t) for t in tiles]:  # (every spec checked before the first run)
+        ap.error(f"--tiles {a.tiles}: no tile 1, the N = {n0} point the others are relative to")
     for k in tiles:
         n = n0 * copies(k)
         steps = max(20, int(a.particle_steps / n))
@@ -138,8 +138,6 @@ def main():
                                  f"waves_{v}_speedup_max": max(g),
                                  f"waves_{v}_peak_rss_mb": max(r["peak_rss_mb"] for r in ws)})
     base = {r["order"]: r["ns_per_particle_step"] for r in rows if r["n"] == n0}
-    if not base:
-        sys.exit(f"scaling: no point at N = {n0} (tile 1) to compare with")
     extra = f" {a.team} threads / 1 (range) |" if a.team > 1 else ""
     for v in variants:
         extra += (f" {v} in flight: steps | ns per particle-step | relative to N = {n0} |"
