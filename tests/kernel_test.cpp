@@ -184,12 +184,8 @@ namespace {
 // A triangular lattice of 40 x 50 discs (or columns x rows) of radius 0.45-0.49 at spacing 1
 // (gaps within the list's skin) with random velocities of up to 0.5: the discs collide with
 // their neighbours and the list is rebuilt now and then, not every few steps. Renumbered in
-// spatial order (each disc's neighbours near it in the arrays), or else shuffled. The Verlet
-// list's inner skin: automatic, or `inner` (0.05, the skin: one level, the lattice's
-// neighbours listed from the start).
-template <class Law, class Step>
-auto lively_sample(Law law, int columns = 40, int rows = 50, bool spatial = true,
-                   double inner = search::VerletList::automatic) {
+// spatial order (each disc's neighbours near it in the arrays), or else shuffled.
+protocol::State lively_state(int columns = 40, int rows = 50, bool spatial = true) {
   const double row_height = std::sqrt(3.0) / 2.0;
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -205,10 +201,25 @@ auto lively_sample(Law law, int columns = 40, int rows = 50, bool spatial = true
     }
   std::vector<std::uint32_t> order = protocol::spatial_order(st);
   if (!spatial) std::shuffle(order.begin(), order.end(), rng);
-  st = protocol::renumbered(st, order);
+  return protocol::renumbered(st, order);
+}
+
+// The simulation of a state in a fixed cell, with a Verlet list of skin `skin` (inner skin:
+// automatic, or `inner`; the skin itself: one level).
+template <class Law, class Step>
+auto sample_of(Law law, const protocol::State& st, double skin = 0.05,
+               double inner = search::VerletList::automatic) {
   return Simulation<Law, Step, cell::Fixed, search::VerletList>(
-      std::move(law), cell::Fixed(st.h), search::VerletList(0.05, inner),
+      std::move(law), cell::Fixed(st.h), search::VerletList(skin, inner),
       protocol::to_particles<Law::produces_torque>(st), 0.02 * std::sqrt(pi * 0.2 / 1e4));
+}
+
+// lively_state's simulation, the list's skin 0.05 (inner skin: automatic, or `inner`; 0.05:
+// one level, the lattice's neighbours listed from the start).
+template <class Law, class Step>
+auto lively_sample(Law law, int columns = 40, int rows = 50, bool spatial = true,
+                   double inner = search::VerletList::automatic) {
+  return sample_of<Law, Step>(std::move(law), lively_state(columns, rows, spatial), 0.05, inner);
 }
 
 template <class Sim>
@@ -382,6 +393,75 @@ BOOST_AUTO_TEST_CASE(the_automatic_choice_times_both_ways_between_its_thresholds
   BOOST_TEST(c.stepped >= Sim::wave_trial_rounds * Sim::wave_trial_burst);
   BOOST_TEST(step_by_step.wave_counts().rounds == 0u);
   BOOST_TEST(step_by_step.wave_counts().stepped == 0u);
+}
+
+BOOST_AUTO_TEST_CASE(force_sums_in_fixed_slots_are_the_loops_sums_bit_for_bit) {
+  // From Simulation::fixed_slots_min discs on, a step one at a time sums each disc's forces in
+  // fixed slots: its first gather_slots entries as i and as j, an empty slot reading a zero
+  // entry, the rest in loops. Waves sum them in the loops alone. The trajectories are the
+  // same bit for bit: where discs have more touching neighbours of each kind than there are
+  // slots (a random overlapping sample, radii 0.7-1.1 at one disc per unit area: about ten
+  // contacts a disc), and where discs have no entry at all (lively_state with the skin 0.05:
+  // the gaps of its smaller discs are wider).
+  using Law = contact::LinearFrictional;
+  using Step = integrate::VelocityVerlet;
+  for (const bool overlapping : {true, false}) {
+    protocol::State st = lively_state(130, 130);
+    if (overlapping) {
+      std::mt19937_64 rng(11);
+      std::uniform_real_distribution<double> u(0.0, 1.0);
+      st.h << 130.0, 0.0, 0.0, 130.0;
+      for (std::size_t i = 0; i < st.size(); ++i) {
+        st.s[i] = Vec2(u(rng), u(rng));
+        st.radius[i] = 0.7 + 0.4 * u(rng);
+        st.v[i] = Vec2::Zero();
+      }
+      st = protocol::renumbered(st, protocol::spatial_order(st));
+    } else {
+      for (auto& v : st.v) v *= 0.05;  // (a calm sample: its list lasts, rounds run)
+    }
+    // (the overlapping discs move apart: a skin that lasts the runs)
+    const double skin = overlapping ? 0.5 : 0.05;
+    auto step_by_step = sample_of<Law, Step>(frictional(), st, skin, skin);
+    auto waved = sample_of<Law, Step>(frictional(), st, skin, skin);
+    using Sim = decltype(waved);
+    BOOST_TEST_REQUIRE(st.size() >= Sim::fixed_slots_min);
+    step_by_step.set_wavefront(0);
+    waved.set_wavefront(4);
+    step_by_step.run(1);
+    waved.run(1);
+    // (the slots' cases met: more contacts of each kind than slots, so that some are summed
+    // past the slots, or no entry at all, every slot empty)
+    std::size_t more = 0, none = 0;
+    std::vector<std::size_t> as_i(st.size()), as_j(st.size()), entries(st.size());
+    waved.for_each_contact([&](std::uint32_t i, std::uint32_t j, const Vec2&, const Vec2&) {
+      ++as_i[i];
+      ++as_j[j];
+    });
+    for (std::size_t k = 0; k < waved.pairs().size(); ++k) {
+      ++entries[waved.pairs().i[k]];
+      ++entries[waved.pairs().j[k]];
+    }
+    for (std::size_t d = 0; d < st.size(); ++d) {
+      if (as_i[d] > Sim::gather_slots && as_j[d] > Sim::gather_slots) ++more;
+      if (entries[d] == 0) ++none;
+    }
+    BOOST_TEST_MESSAGE((overlapping ? "overlapping: " : "lively: ")
+                       << waved.pairs().size() << " entries, " << more
+                       << " discs with more contacts of each kind than slots, " << none
+                       << " with no entry");
+    BOOST_TEST((overlapping ? more : none) > 1000u);
+    for (std::size_t n : {40u, 9u}) {
+      step_by_step.run(n);
+      waved.run(n);
+      require_same_run(step_by_step, waved);
+    }
+    BOOST_TEST(step_by_step.fixed_slot_sums());
+    BOOST_TEST(waved.wave_counts().rounds >= 10u);
+  }
+  // Below the threshold, the loops one at a time too.
+  auto small = lively_sample<Law, Step>(frictional());
+  BOOST_TEST(!small.fixed_slot_sums());
 }
 
 BOOST_AUTO_TEST_CASE(waves_need_a_fixed_cell_and_a_block_rebuild_test) {

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -180,7 +181,13 @@ class Simulation {
     ar.resizable("pair_i", pairs_.i);
     ar.resizable("pair_j", pairs_.j);
     ar.resizable("pair_shift", pairs_.shift);
-    ar.resizable("pair_force", pair_force_);
+    if constexpr (Ar::loading) {
+      ar.resizable("pair_force", pair_force_);  // (prepare_gather appends the zero entry)
+    } else {
+      const std::size_t m = std::min(pair_force_.size(), pairs_.i.size());  // (not the zero)
+      ar.resizable("pair_force",
+                   std::vector<Vec2>(pair_force_.begin(), pair_force_.begin() + std::ptrdiff_t(m)));
+    }
     ar.resizable("pair_mass", pair_mass_);
     ar.resizable("pair_sqrt_mass", pair_sqrt_mass_);
     if constexpr (stores_history) {
@@ -230,6 +237,25 @@ class Simulation {
   /// The most discs an entry of the pair list spans in the arrays (j - i, from the list's
   /// latest build): what a wave's step trails the one before by, with a block.
   std::uint32_t widest_entry() const { return gather_.widest; }
+  /// From this many discs on, a step one at a time sums each disc's forces in fixed slots:
+  /// its first gather_slots entries as i and as j, an empty slot reading a zero entry, and
+  /// only the rest in loops (which then rarely run). The same sums bit for bit as the loops
+  /// over its entries alone. The loops' exits, which each disc's entry counts set (3, 4 or 5
+  /// entries for 91 % of the discs in the A-0 packing, the split between i and j as varied),
+  /// are predicted in a small sample, whose sequence of counts the branch predictor learns
+  /// from step to step, not in a large one. Same-run A/B, the A-0 packing tiled, one step at a
+  /// time, the slots against the loops (docs/performance.md, "Force sums in fixed slots"):
+  /// one thread 1.43-1.53x at 20164 discs (1 x 4, a strip whose rows do not repeat), 1.59x at
+  /// 45369 (1 x 9), 1.24x at 20164 tiled 2 x 2, 0.93-0.95x at 5041 to 15123; a team of two
+  /// 1.37x and 1.49x at 20164 and 45369, 0.96-0.98x below; a sheared cell 1.44-1.49x at 20164
+  /// and 45369. Waves keep the loops: a level's exits are predicted from the level before,
+  /// which passed the same discs a little earlier (the slots there ran 0.93-0.98x).
+  static constexpr std::size_t fixed_slots_min = large_sample / 2;
+  /// Entries of each kind that the fixed slots hold: 4 hold all of 99.6 % of the discs' in the
+  /// A-0 packing (2.05 of each kind on average, at most 6).
+  static constexpr std::uint32_t gather_slots = 4;
+  /// Whether a step one at a time sums the forces in fixed slots (fixed_slots_min).
+  bool fixed_slot_sums() const { return !gather_.slot_j.empty(); }
   const HistoryStore& history() const { return history_; }
   typename Step::template Data<rotating>& stepper_data() { return step_data_; }
   double dt() const { return dt_; }
@@ -552,16 +578,17 @@ class Simulation {
       // (the gather's pointers taken after this step's rebuild, if there was one)
       t0 = team_clock();
       predicted = false;
+      const ForceGather gather = force_gather(fixed_slot_sums());
       if constexpr (fused_steps)
         if (k + 1 < n) {  // (the next step's predict with this one's correct)
           auto corrected = kinetic_adder();
-          Step::correct_predict(p_, step_data_, dt_, cell_.h_inv(), force_gather(), corrected,
+          Step::correct_predict(p_, step_data_, dt_, cell_.h_inv(), gather, corrected,
                                 record_pack(), discs);
           if constexpr (Cell::deforming) corrected.finish();
           predicted = true;
         }
       if (!predicted) {
-        Step::correct(p_, step_data_, dt_, cell_.h_inv(), force_gather(), discs);
+        Step::correct(p_, step_data_, dt_, cell_.h_inv(), gather, discs);
         if constexpr (Cell::deforming) KineticStress::add(p_, discs, kinetic_.data());
       }
       busy = team_clock() - t0;
@@ -1036,7 +1063,10 @@ class Simulation {
     if (gather_.valid) return;
     require_sorted(pairs_, p_.size());
     gather_.build(pairs_, p_.size(), virial_chunk);
-    if constexpr (rotating) pair_ft_.resize(pairs_.size());
+    // (the zero entry after the list's, ForceGather's empty slots: never written)
+    pair_force_.resize(pairs_.size());
+    pair_force_.push_back(Vec2::Zero());
+    if constexpr (rotating) pair_ft_.assign(pairs_.size() + 1, 0.0);
     chunk_virial_.resize((pairs_.size() + virial_chunk - 1) / virial_chunk);
     pair_image_.resize(pairs_.size());
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
@@ -1085,7 +1115,7 @@ class Simulation {
     contacts(entry_split_.start(t, nt, m, virial_chunk),
              entry_split_.start(t + 1, nt, m, virial_chunk), step, h, l, advance, sums_[t]);
     team_barrier_.wait();
-    const ForceGather gather = force_gather();
+    const ForceGather gather = force_gather(fixed_slot_sums());
     GDEM_FOR_EACH_DISC
     for (std::size_t i = 0; i < p_.size(); ++i) gather(i);
   }
@@ -1093,37 +1123,56 @@ class Simulation {
   // Disc i's force (and torque) from the entries that name it, in list order: the driver's
   // hook in correct's pass. The hooks hold the arrays' data pointers, taken once per pass
   // (through the vectors they would be re-read after every store: Eigen's and the intrinsics'
-  // stores may alias anything: a native step was ~12 % slower).
+  // stores may alias anything: a native step was ~12 % slower). Two forms, the same sums bit
+  // for bit (fixed_slot_sums): loops over the disc's entries as i and as j, or, with
+  // `slot_j`, the first gather_slots entries of each kind in that many slots, an empty slot
+  // reading the zero entry, and the rest in loops. Adding that +0 leaves a sum as it was (a
+  // sum started at +0 is never -0), so the slots change the loops' exits, not the arithmetic.
   struct ForceGather {
     const Vec2* pair_force;
     const double* pair_ft;  // rotating scenes only
     const std::uint32_t *first_i, *first_j, *by_j;
+    const std::uint32_t* slot_j;  // (PairGather::slot_j; nullptr: the loops alone)
+    std::uint32_t zero;           // (the zero entry, after the list's: pair_force[zero] = 0)
     Vec2* f;
     double* torque;  // rotating scenes only
     const double* radius;
     void operator()(std::size_t i) const {
       Vec2 sum = Vec2::Zero();
       [[maybe_unused]] double ft = 0.0;
-      for (std::uint32_t k = first_i[i]; k < first_i[i + 1]; ++k) {
+      const auto as_i = [&](std::uint32_t k) {
         sum += pair_force[k];
         if constexpr (rotating) ft += pair_ft[k];
-      }
-      for (std::uint32_t e = first_j[i]; e < first_j[i + 1]; ++e) {
-        const std::uint32_t k = by_j[e];
+      };
+      const auto as_j = [&](std::uint32_t k) {
         sum -= pair_force[k];
         if constexpr (rotating) ft += pair_ft[k];
+      };
+      std::uint32_t k = first_i[i], e = first_j[i];
+      const std::uint32_t k_end = first_i[i + 1], e_end = first_j[i + 1];
+      if (slot_j) {
+        for (std::uint32_t u = 0; u < gather_slots; ++u) as_i(k + u < k_end ? k + u : zero);
+        k += gather_slots;
       }
+      for (; k < k_end; ++k) as_i(k);
+      if (slot_j) {
+        for (std::uint32_t u = 0; u < gather_slots; ++u) as_j(slot_j[i * gather_slots + u]);
+        e += gather_slots;
+      }
+      for (; e < e_end; ++e) as_j(by_j[e]);
       f[i] = sum;
       if constexpr (rotating) torque[i] = radius[i] * ft;
     }
   };
   // (valid until the list is rebuilt)
-  ForceGather force_gather() {
+  ForceGather force_gather(bool slots = false) {
     ForceGather g{pair_force_.data(),
                   nullptr,
                   gather_.first_i.data(),
                   gather_.first_j.data(),
                   gather_.by_j.data(),
+                  slots ? gather_.slot_j.data() : nullptr,
+                  std::uint32_t(pairs_.size()),
                   p_.f.data(),
                   nullptr,
                   p_.radius.data()};
@@ -1135,15 +1184,22 @@ class Simulation {
   }
 
   // Which list entries name each disc: as i, entries [first_i[d], first_i[d + 1]) (the list
-  // is sorted by i); as j, entries by_j[first_j[d] .. first_j[d + 1]), in list order.
+  // is sorted by i); as j, entries by_j[first_j[d] .. first_j[d + 1]), in list order, the
+  // first gather_slots of them also in slot_j[d * gather_slots ..], the zero entry (the
+  // list's size) in the slots left over (built from fixed_slots_min discs on: ForceGather).
   struct PairGather {
     std::vector<std::uint32_t> first_i, first_j, by_j, next;  // (next: build's cursor)
+    std::vector<std::uint32_t> slot_j;
     // per chunk of `chunk` entries: 1 + the largest j of the entries up to its end (the discs
     // a wave must have predicted before it evaluates the chunk)
     std::vector<std::uint32_t> chunk_reach;
     std::uint32_t widest = 0;  ///< the largest j - i of an entry (the discs it spans)
     bool valid = false;        ///< false after every change of the list
     void build(const PairList& list, std::size_t n, std::size_t chunk) {
+      // (entries and the zero entry after them are numbered in 32 bits, with room for a
+      // disc's slots past its last entry)
+      if (list.size() >= std::size_t(std::numeric_limits<std::uint32_t>::max()) - gather_slots)
+        throw std::length_error("simulation: the pair list has too many entries for 32 bits");
       chunk_reach.assign((list.size() + chunk - 1) / chunk, 0);
       std::uint32_t reach = 0;
       widest = 0;
@@ -1165,6 +1221,13 @@ class Simulation {
       by_j.resize(list.size());
       next.assign(first_j.begin(), first_j.end() - 1);
       for (std::size_t k = 0; k < list.size(); ++k) by_j[next[list.j[k]]++] = std::uint32_t(k);
+      slot_j.clear();
+      if (n >= fixed_slots_min) {
+        slot_j.assign(n * gather_slots, std::uint32_t(list.size()));
+        for (std::size_t d = 0; d < n; ++d)
+          for (std::uint32_t u = 0; u < gather_slots && first_j[d] + u < first_j[d + 1]; ++u)
+            slot_j[d * gather_slots + u] = by_j[first_j[d] + u];
+      }
       valid = true;
     }
   };
