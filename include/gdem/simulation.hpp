@@ -578,19 +578,20 @@ class Simulation {
       // (the gather's pointers taken after this step's rebuild, if there was one)
       t0 = team_clock();
       predicted = false;
-      const ForceGather gather = force_gather(fixed_slot_sums());
-      if constexpr (fused_steps)
-        if (k + 1 < n) {  // (the next step's predict with this one's correct)
-          auto corrected = kinetic_adder();
-          Step::correct_predict(p_, step_data_, dt_, cell_.h_inv(), gather, corrected,
-                                record_pack(), discs);
-          if constexpr (Cell::deforming) corrected.finish();
-          predicted = true;
+      with_force_gather([&](const auto& gather) {
+        if constexpr (fused_steps)
+          if (k + 1 < n) {  // (the next step's predict with this one's correct)
+            auto corrected = kinetic_adder();
+            Step::correct_predict(p_, step_data_, dt_, cell_.h_inv(), gather, corrected,
+                                  record_pack(), discs);
+            if constexpr (Cell::deforming) corrected.finish();
+            predicted = true;
+          }
+        if (!predicted) {
+          Step::correct(p_, step_data_, dt_, cell_.h_inv(), gather, discs);
+          if constexpr (Cell::deforming) KineticStress::add(p_, discs, kinetic_.data());
         }
-      if (!predicted) {
-        Step::correct(p_, step_data_, dt_, cell_.h_inv(), gather, discs);
-        if constexpr (Cell::deforming) KineticStress::add(p_, discs, kinetic_.data());
-      }
+      });
       busy = team_clock() - t0;
       if constexpr (Cell::deforming) {
         GDEM_PRAGMA(omp barrier)
@@ -767,7 +768,7 @@ class Simulation {
     const std::size_t n = p_.size();
     const Mat2 h = cell_.h(), h_inv = cell_.h_inv();
     const RecordPack pack = record_pack();
-    const ForceGather gather = force_gather();
+    const auto gather = force_gather();
     const std::uint32_t* const reach = gather_.chunk_reach.data();
     const std::size_t chunks = (E + virial_chunk - 1) / virial_chunk;
     waves_.clear();  // (no allocation after the first round)
@@ -832,7 +833,7 @@ class Simulation {
     const std::size_t n = p_.size(), m = pairs_.size();
     const Mat2 h = cell_.h(), h_inv = cell_.h_inv(), l = cell_.velocity_gradient();
     const RecordPack pack = record_pack();
-    const ForceGather gather = force_gather();
+    const auto gather = force_gather();
     const std::uint32_t* const reach = gather_.chunk_reach.data();
     const std::uint32_t* const first = pairs_.i.data();
     // (its first chunk: E is a chunk's start, or m, where thread 0 has them all)
@@ -1115,24 +1116,27 @@ class Simulation {
     contacts(entry_split_.start(t, nt, m, virial_chunk),
              entry_split_.start(t + 1, nt, m, virial_chunk), step, h, l, advance, sums_[t]);
     team_barrier_.wait();
-    const ForceGather gather = force_gather(fixed_slot_sums());
-    GDEM_FOR_EACH_DISC
-    for (std::size_t i = 0; i < p_.size(); ++i) gather(i);
+    with_force_gather([&](const auto& gather) {
+      GDEM_FOR_EACH_DISC
+      for (std::size_t i = 0; i < p_.size(); ++i) gather(i);
+    });
   }
 
   // Disc i's force (and torque) from the entries that name it, in list order: the driver's
   // hook in correct's pass. The hooks hold the arrays' data pointers, taken once per pass
   // (through the vectors they would be re-read after every store: Eigen's and the intrinsics'
   // stores may alias anything: a native step was ~12 % slower). Two forms, the same sums bit
-  // for bit (fixed_slot_sums): loops over the disc's entries as i and as j, or, with
-  // `slot_j`, the first gather_slots entries of each kind in that many slots, an empty slot
-  // reading the zero entry, and the rest in loops. Adding that +0 leaves a sum as it was (a
-  // sum started at +0 is never -0), so the slots change the loops' exits, not the arithmetic.
+  // for bit (fixed_slot_sums): loops over the disc's entries as i and as j, or (Slots) the
+  // first gather_slots entries of each kind in that many slots, an empty slot reading the
+  // zero entry, and the rest in loops. Adding that +0 leaves a sum as it was (a sum started at
+  // +0 is never -0), so the slots change the loops' exits, not the arithmetic. (Two types: the
+  // loops' form with a test for the slots in it ran 0.90x, frictionless at N = 5041.)
+  template <bool Slots>
   struct ForceGather {
     const Vec2* pair_force;
     const double* pair_ft;  // rotating scenes only
     const std::uint32_t *first_i, *first_j, *by_j;
-    const std::uint32_t* slot_j;  // (PairGather::slot_j; nullptr: the loops alone)
+    const std::uint32_t* slot_j;  // (PairGather::slot_j: Slots only)
     std::uint32_t zero;           // (the zero entry, after the list's: pair_force[zero] = 0)
     Vec2* f;
     double* torque;  // rotating scenes only
@@ -1150,12 +1154,12 @@ class Simulation {
       };
       std::uint32_t k = first_i[i], e = first_j[i];
       const std::uint32_t k_end = first_i[i + 1], e_end = first_j[i + 1];
-      if (slot_j) {
+      if constexpr (Slots) {
         for (std::uint32_t u = 0; u < gather_slots; ++u) as_i(k + u < k_end ? k + u : zero);
         k += gather_slots;
       }
       for (; k < k_end; ++k) as_i(k);
-      if (slot_j) {
+      if constexpr (Slots) {
         for (std::uint32_t u = 0; u < gather_slots; ++u) as_j(slot_j[i * gather_slots + u]);
         e += gather_slots;
       }
@@ -1164,23 +1168,32 @@ class Simulation {
       if constexpr (rotating) torque[i] = radius[i] * ft;
     }
   };
-  // (valid until the list is rebuilt)
-  ForceGather force_gather(bool slots = false) {
-    ForceGather g{pair_force_.data(),
-                  nullptr,
-                  gather_.first_i.data(),
-                  gather_.first_j.data(),
-                  gather_.by_j.data(),
-                  slots ? gather_.slot_j.data() : nullptr,
-                  std::uint32_t(pairs_.size()),
-                  p_.f.data(),
-                  nullptr,
-                  p_.radius.data()};
+  // (valid until the list is rebuilt; Slots only where fixed_slot_sums)
+  template <bool Slots = false>
+  ForceGather<Slots> force_gather() {
+    ForceGather<Slots> g{pair_force_.data(),
+                         nullptr,
+                         gather_.first_i.data(),
+                         gather_.first_j.data(),
+                         gather_.by_j.data(),
+                         gather_.slot_j.data(),
+                         std::uint32_t(pairs_.size()),
+                         p_.f.data(),
+                         nullptr,
+                         p_.radius.data()};
     if constexpr (rotating) {
       g.pair_ft = pair_ft_.data();
       g.torque = p_.angular.torque.data();
     }
     return g;
+  }
+  // f(the gather of a step one at a time): in fixed slots where fixed_slot_sums.
+  template <class F>
+  void with_force_gather(F&& f) {
+    if (fixed_slot_sums())
+      f(force_gather<true>());
+    else
+      f(force_gather<false>());
   }
 
   // Which list entries name each disc: as i, entries [first_i[d], first_i[d + 1]) (the list
