@@ -321,6 +321,9 @@ class Simulation {
   /// flight; tiled 1 x 9, a strip one copy wide whose rows do not repeat as a tiled square's
   /// do (a sample prepared at that size is more like it), 18.7-19.8 against 13.2 (17.9 once);
   /// 1 x 4 (20164) 15.7-18.9 against 12.2-13.1. At 1 x 3 (15123) one at a time ran as at 5041.
+  /// (Those strips' cost one at a time was the force sums' loop exits: since the sums take
+  /// fixed slots from fixed_slots_min on, one at a time and waves run about alike there, one at
+  /// a time 1.01-1.06x at 3 x 3, 1 x 9 and 1 x 13, so the trial still decides.)
   static constexpr std::size_t wave_trial_min = large_sample / 2;
   /// Runs of each way that the trial times before it chooses (WaveTrial): a round as waves,
   /// or wave_trial_burst rounds' steps one at a time.
