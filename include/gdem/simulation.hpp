@@ -581,7 +581,7 @@ class Simulation {
       // (the gather's pointers taken after this step's rebuild, if there was one)
       t0 = team_clock();
       predicted = false;
-      with_force_gather([&](const auto& gather) {
+      with_force_gather([&](const auto& gather) __attribute__((always_inline)) {
         if constexpr (fused_steps)
           if (k + 1 < n) {  // (the next step's predict with this one's correct)
             auto corrected = kinetic_adder();
@@ -1190,9 +1190,10 @@ class Simulation {
     }
     return g;
   }
-  // f(the gather of a step one at a time): in fixed slots where fixed_slot_sums.
+  // f(the gather of a step one at a time): in fixed slots where fixed_slot_sums. (Inlined, the
+  // step loop's lambda too: called as functions, the loops' form ran 0.97x at N = 5041.)
   template <class F>
-  void with_force_gather(F&& f) {
+  [[gnu::always_inline]] void with_force_gather(F&& f) {
     if (fixed_slot_sums())
       f(force_gather<true>());
     else
