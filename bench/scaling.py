@@ -16,7 +16,8 @@ unless --team-steps auto (each with the library's automatic steps in flight, its
 same trajectory) at every point, each run right after the step-by-step one in each round: its
 ns per particle-step (median) and its speed-up (the median of the rounds' ratios). L = auto:
 the library's own choice at each N (Simulation::set_wavefront; 1, one at a time, at small N),
-with the steps in flight it chose. Several: one set of columns each, in the same rounds.
+with the steps in flight it chose and the share of its rounds that ran as waves (from 16384
+to 65536 discs a trial times both ways and may step rounds one at a time). Several: one set of columns each, in the same rounds.
 
 --tiles takes K (K x K copies) or KxM (gdem-bench --tile KxM: K copies along the cell's first
 side, M along its second). A strip one copy wide (1xM) has rows that do not repeat, as a
@@ -131,7 +132,13 @@ def main():
             for v in variants:
                 ws, g = waves[order, v], gain[order, v]
                 w = statistics.median(r["particle_steps_per_second"] for r in ws)
-                rows[-1].update({f"waves_{v}_levels": ws[0]["wavefront"],  # (as it ran)
+                # (the steps a round takes, and the share of rounds run as waves: the trial
+                # of 16384-65536 discs may step some or all of them one at a time)
+                def as_waves(r):
+                    rounds = r["wave_rounds"] + r["wave_rounds_stepped"]
+                    return r["wave_rounds"] / rounds if rounds else 0.0
+                rows[-1].update({f"waves_{v}_levels": ws[0]["wavefront"],
+                                 f"waves_{v}_as_waves": statistics.median(map(as_waves, ws)),
                                  f"waves_{v}_ns_per_particle_step": 1e9 / w,
                                  f"waves_{v}_speedup": statistics.median(g),
                                  f"waves_{v}_speedup_min": min(g),
@@ -140,7 +147,8 @@ def main():
     base = {r["order"]: r["ns_per_particle_step"] for r in rows if r["n"] == n0}
     extra = f" {a.team} threads / 1 (range) |" if a.team > 1 else ""
     for v in variants:
-        extra += (f" {v} in flight: steps | ns per particle-step | relative to N = {n0} |"
+        extra += (f" {v} in flight: steps (share of rounds as waves) | ns per particle-step |"
+                  f" relative to N = {n0} |"
                   " speed-up (range) |")
     print("| N | tile | order | ns per particle-step | relative to N = %d | peak RSS (MB) |" % n0 +
           extra)
@@ -151,7 +159,8 @@ def main():
              if a.team > 1 else "")
         for v in variants:
             w = f"waves_{v}_"
-            t += (f" {r[w + 'levels']} | {r[w + 'ns_per_particle_step']:.1f} |"
+            t += (f" {r[w + 'levels']} ({r[w + 'as_waves']:.2f}) |"
+                  f" {r[w + 'ns_per_particle_step']:.1f} |"
                   f" {r[w + 'ns_per_particle_step'] / base[r['order']]:.2f} |"
                   f" {r[w + 'speedup']:.2f} ({r[w + 'speedup_min']:.2f}-"
                   f"{r[w + 'speedup_max']:.2f}) |")
