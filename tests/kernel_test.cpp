@@ -356,7 +356,7 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
   BOOST_TEST(widest(square) < widest(wide));
   BOOST_TEST(square.wave_levels() > wide.wave_levels());
   BOOST_TEST(wide.wave_levels() >= 2u);
-  BOOST_TEST(square.wave_levels() <= 12u);
+  BOOST_TEST(square.wave_levels() <= 40u);  // (the most a round takes: wave_max_levels)
   BOOST_TEST(mixed.wave_levels() == 1u);
 }
 

@@ -298,13 +298,14 @@ class Simulation {
   /// a round holds about `levels` times the discs that the list's widest entry and a block
   /// (wave_block) span. 0 or 1: one step at a time; `automatic` (the default): one at a time below
   /// wave_trial_min (16384) discs (the state near enough in the caches), from wave_min (65536)
-  /// on as many as keep about 50000 discs in a round, 2 to 12 (12 at N = 80656 to 5·10⁵, 10 at
-  /// 10⁶ in the A-0 packing tiled), and between the two whichever of the two is faster, timed
+  /// on as many as keep about 65000 discs in a round, 2 to 40 (30 at N = 80656, 17 at 5·10⁵, 13
+  /// at 10⁶ in the A-0 packing tiled), and between the two whichever of the two is faster, timed
   /// (WaveTrial: there it depends on the sample); one at a time where the list's entries span
   /// too much of the arrays (a mixed order): README, Scaling. Only where
-  /// `wavefronts` (a fixed cell and the Verlet list). A team of two runs the same rounds, each
+  /// `wavefronts` (a fixed cell and the Verlet list). A team of two runs rounds too, each
   /// thread sweeping its half of the discs (wave_pair), automatically from team_wave_min
-  /// (131072) discs on; a larger team steps one at a time.
+  /// (131072) discs on, with at most 12 steps and about 50000 discs a round per thread
+  /// (team_wave_in_flight); a larger team steps one at a time.
   static constexpr std::size_t automatic = std::size_t(-1);
   /// One thread runs waves from this many discs on (the automatic choice, wave_levels). Same-run
   /// A/B of the automatic waves against one step at a time, A-0 tiled, 6 alternations
@@ -357,8 +358,10 @@ class Simulation {
       if (p_.size() < (threads_ == 2 ? team_wave_min : wave_trial_min)) return 1;
       // (each step trails the one before by about the list's widest entry and a block; a
       // list whose entries span much of the arrays leaves no room: one at a time)
-      const std::size_t levels = wave_in_flight / (gather_.widest + wave_block);
-      return levels < 2 ? 1 : std::min(levels, wave_max_levels);
+      const bool two = threads_ == 2;
+      const std::size_t levels =
+          (two ? team_wave_in_flight : wave_in_flight) / (gather_.widest + wave_block);
+      return levels < 2 ? 1 : std::min(levels, two ? team_wave_max_levels : wave_max_levels);
     }
     return std::max<std::size_t>(wave_setting_, 1);
   }
@@ -999,9 +1002,21 @@ class Simulation {
   // steps; 36000 chose 8 and 5 there, slower than 10 and 6 with the same blocks. Since the
   // rows became 0.6 of a diameter (the widest entry 3799 at 10^6), 42000 chose 8 steps at
   // 10^6, and 10 ran 1.025x (Verlet) and 1.027x (Gear) faster, 12 no faster than 10; at
-  // 5·10^5, 12 against 11: 1.001 (2026-12-21, late). Hence 50000: 10 and 12 steps there.
-  static constexpr std::size_t wave_in_flight = 50000;
-  static constexpr std::size_t wave_max_levels = 12;
+  // 5·10^5, 12 against 11: 1.001 (2026-12-21, late). Hence 50000: 10 and 12 steps there,
+  // with at most 12. With the force sums' fixed slots (2026-12-24, night), more steps paid
+  // wherever that cap had bound, one thread, same binary, CPU 1, 3-4 runs each, medians of
+  // segments, speed against the 12 (10 at 10^6) that 50000 gave: 3 x 3 27 steps 1.03, 40
+  // 1.036; 4 x 4 23 1.030, 32 1.057; 6 x 6 18 1.051, 24 1.056, 32 1.048 (Gear 24 1.098,
+  // frictionless 1.032); 10 x 10 13 1.001, 17 1.020, 18 1.019, 24 0.964; 14 x 14 13 1.044 and
+  // 1.080, 16 1.027; the strip 1 x 36 24 1.068, 38 1.102 (docs/performance.md, "More steps in
+  // flight"). Hence 65000 and at most 40.
+  static constexpr std::size_t wave_in_flight = 65000;
+  static constexpr std::size_t wave_max_levels = 40;
+  // A team of two's steps in flight, as one thread's before (each thread's round beside the
+  // other's, in the one L3): with 13 at 10^6 (65000) two threads ran 0.86-0.87x the 10 that
+  // 50000 gives (median segments, 3 and 5 alternations, noisy), though at 6 x 6 24 ran 1.097x
+  // the 12: not yet measured enough to move.
+  static constexpr std::size_t team_wave_in_flight = 50000, team_wave_max_levels = 12;
   // A team of two runs waves from this many discs on (wave_pair). Its two threads, each
   // against the faster CPU's one thread with its default (waves), A-0 tiled, median segments,
   // 3 rounds (2026-12-21, late): step by step 2.00 and waves 1.85 at N = 80656, 1.84 and 1.88
