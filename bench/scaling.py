@@ -17,7 +17,8 @@ same trajectory) at every point, each run right after the step-by-step one in ea
 ns per particle-step (median) and its speed-up (the median of the rounds' ratios). L = auto:
 the library's own choice at each N (Simulation::set_wavefront; 1, one at a time, at small N),
 with the steps in flight it chose and the share of its rounds that ran as waves (from 16384
-to 65536 discs a trial times both ways and may step rounds one at a time). Several: one set of columns each, in the same rounds.
+to 65536 discs a trial times both ways and may step rounds one at a time). Several: one set
+of columns each, in the same rounds.
 
 --tiles takes K (K x K copies) or KxM (gdem-bench --tile KxM: K copies along the cell's first
 side, M along its second). A strip one copy wide (1xM) has rows that do not repeat, as a
@@ -37,6 +38,13 @@ import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def as_waves(run):
+    """The share of a gdem-bench run's rounds that ran as waves (the automatic choice's trial,
+    16384 to 65536 discs, steps some or all of them one at a time)."""
+    rounds = run["wave_rounds"] + run["wave_rounds_stepped"]
+    return run["wave_rounds"] / rounds if rounds else 0.0
 
 
 def main():
@@ -132,11 +140,6 @@ def main():
             for v in variants:
                 ws, g = waves[order, v], gain[order, v]
                 w = statistics.median(r["particle_steps_per_second"] for r in ws)
-                # (the steps a round takes, and the share of rounds run as waves: the trial
-                # of 16384-65536 discs may step some or all of them one at a time)
-                def as_waves(r):
-                    rounds = r["wave_rounds"] + r["wave_rounds_stepped"]
-                    return r["wave_rounds"] / rounds if rounds else 0.0
                 rows[-1].update({f"waves_{v}_levels": ws[0]["wavefront"],
                                  f"waves_{v}_as_waves": statistics.median(map(as_waves, ws)),
                                  f"waves_{v}_ns_per_particle_step": 1e9 / w,
