@@ -358,6 +358,40 @@ BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {
   BOOST_TEST(wide.wave_levels() >= 2u);
   BOOST_TEST(square.wave_levels() <= 40u);  // (the most a round takes: wave_max_levels)
   BOOST_TEST(mixed.wave_levels() == 1u);
+  BOOST_TEST(square.wave_levels() ==
+             Sim::automatic_levels(square.particles().size(), widest(square), 1));
+}
+
+BOOST_AUTO_TEST_CASE(automatic_steps_in_flight_for_one_thread_and_a_team) {
+  // The automatic choice against the sample's size, its list's widest entry and the team
+  // (README, Scaling: 2-40 steps for one thread, at most 12 for a team of two, from 131072
+  // discs on, none for a larger team), without building samples of 10^6 discs.
+  using Sim = decltype(lively_sample<contact::LinearFrictional, integrate::VelocityVerlet>(
+      frictional(), 4, 4, true, 0.05));
+  const std::size_t million = 1000000;
+  BOOST_TEST(Sim::automatic_levels(Sim::wave_trial_min - 1, 0, 1) == 1u);
+  BOOST_TEST(Sim::automatic_levels(Sim::wave_trial_min, 0, 1) >= 2u);
+  BOOST_TEST(Sim::automatic_levels(Sim::wave_min, 0, 2) == 1u);
+  BOOST_TEST(Sim::automatic_levels(Sim::wave_min, 0, 3) == 1u);
+  std::size_t one_before = 1000, two_before = 1000;
+  bool one_capped = false, two_capped = false;
+  for (std::uint32_t widest = 0; widest <= 64000; widest += 250) {
+    const std::size_t one = Sim::automatic_levels(million, widest, 1);
+    const std::size_t two = Sim::automatic_levels(million, widest, 2);
+    BOOST_TEST((one == 1u || (one >= 2u && one <= 40u)));
+    BOOST_TEST(two <= 12u);
+    BOOST_TEST(one <= one_before);  // (wider entries: fewer steps)
+    BOOST_TEST(two <= two_before);
+    BOOST_TEST(Sim::automatic_levels(million, widest, 4) == 1u);
+    one_capped = one_capped || one == 40u;
+    two_capped = two_capped || two == 12u;
+    one_before = one;
+    two_before = two;
+  }
+  BOOST_TEST(one_capped);
+  BOOST_TEST(two_capped);
+  BOOST_TEST(one_before == 1u);  // (entries spanning 64000 discs: no room for a round)
+  BOOST_TEST(two_before == 1u);
 }
 
 BOOST_AUTO_TEST_CASE(the_automatic_choice_times_both_ways_between_its_thresholds) {

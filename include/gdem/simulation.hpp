@@ -352,18 +352,25 @@ class Simulation {
   /// The steps in flight that a run of one thread, or of two, uses now (the setting, or what
   /// `automatic` chooses for this many discs; 1 where waves cannot run).
   std::size_t wave_levels() const {
-    if (!wavefronts || threads_ > 2) return 1;
-    if (wave_setting_ == automatic) {
-      // (a team of two steps one at a time further up: each thread's half in its own caches)
-      if (p_.size() < (threads_ == 2 ? team_wave_min : wave_trial_min)) return 1;
-      // (each step trails the one before by about the list's widest entry and a block; a
-      // list whose entries span much of the arrays leaves no room: one at a time)
-      const bool two = threads_ == 2;
-      const std::size_t levels =
-          (two ? team_wave_in_flight : wave_in_flight) / (gather_.widest + wave_block);
-      return levels < 2 ? 1 : std::min(levels, two ? team_wave_max_levels : wave_max_levels);
-    }
-    return std::max<std::size_t>(wave_setting_, 1);
+    if (!wavefronts) return 1;
+    if (wave_setting_ == automatic) return automatic_levels(p_.size(), gather_.widest, threads_);
+    return threads_ > 2 ? 1 : std::max<std::size_t>(wave_setting_, 1);
+  }
+  /// The automatic choice for n discs whose list's widest entry spans `widest` discs, run by
+  /// `threads` threads: one thread one step at a time below wave_trial_min discs, a team of
+  /// two below team_wave_min, a larger team always; above, as many steps as keep about
+  /// wave_in_flight discs in a round (a team of two: team_wave_in_flight a thread), each step
+  /// trailing the one before by the widest entry and a block, at most wave_max_levels (a team
+  /// of two: team_wave_max_levels); one at a time where fewer than 2 fit (a list whose
+  /// entries span much of the arrays, as in a mixed order).
+  static std::size_t automatic_levels(std::size_t n, std::uint32_t widest, int threads) {
+    if (threads > 2) return 1;
+    const bool two = threads == 2;
+    // (a team of two steps one at a time further up: each thread's half in its own caches)
+    if (n < (two ? team_wave_min : wave_trial_min)) return 1;
+    const std::size_t levels =
+        (two ? team_wave_in_flight : wave_in_flight) / (std::size_t(widest) + wave_block);
+    return levels < 2 ? 1 : std::min(levels, two ? team_wave_max_levels : wave_max_levels);
   }
   /// Rounds run as waves, and rounds undone and stepped one by one (a rebuild of the list, or
   /// a pair with no normal, met by one of their steps), since construction.
