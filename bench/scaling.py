@@ -3,7 +3,8 @@
 about 10^3 to 10^6 discs with a 1024-disc state), with the discs in three orders: as tiled
 (each tile's discs contiguous), shuffled (a long-mixed sample: neighbours anywhere in
 memory) and sorted along rows of cells (what spatial sorting gives). Medians of R runs per
-point, run alternately; prints a Markdown table and writes --csv FILE.
+point: R rounds, each running every point in turn (so that a slow phase of the machine falls
+on every N alike); prints a Markdown table and writes --csv FILE.
 
 --team T (an OpenMP build): also a team of T threads at every point, on every CPU this
 process may use, and its speed-up over one thread: in each round one thread runs pinned to
@@ -101,44 +102,49 @@ def main():
     tiles = a.tiles.split(",")
     if 1 not in [copies(t) for t in tiles]:  # (every spec checked before the first run)
         ap.error(f"--tiles {a.tiles}: no tile 1, the N = {n0} point the others are relative to")
-    for k in tiles:
-        n = n0 * copies(k)
-        steps = max(20, int(a.particle_steps / n))
-        runs = {o: [] for o in a.orders.split(",")}
-        team = {o: [] for o in runs}  # (the team's speed over the faster pinned thread)
-        # (per variant, the waved runs, and their speed over the plain run before them)
-        waves = {(o, v): [] for o in runs for v in variants}
-        gain = {(o, v): [] for o in runs for v in variants}
-        for _ in range(a.runs):
-            for order in runs:
+    orders = a.orders.split(",")
+    steps = {k: max(20, int(a.particle_steps / (n0 * copies(k)))) for k in tiles}
+    runs = {(k, o): [] for k in tiles for o in orders}
+    team = {(k, o): [] for k in tiles for o in orders}  # (the team over the faster thread)
+    # (per variant, the waved runs, and their speed over the plain run before them)
+    waves = {(k, o, v): [] for k in tiles for o in orders for v in variants}
+    gain = {(k, o, v): [] for k in tiles for o in orders for v in variants}
+    # (every point once per round, the rounds one after another: a phase of the machine
+    # slows every N alike rather than the points it happens to fall on)
+    for _ in range(a.runs):
+        for k in tiles:
+            for order in orders:
                 if a.team > 1:
                     w = "auto" if a.team_steps == "auto" else 0
-                    single = [bench(k, order, steps, cpu, wavefront=w) for cpu in cpus]
-                    runs[order] += single
+                    single = [bench(k, order, steps[k], cpu, wavefront=w) for cpu in cpus]
+                    runs[k, order] += single
                     best = max(r["particle_steps_per_second"] for r in single)
-                    team[order].append(bench(k, order, steps, threads=a.team, wavefront=w)[
+                    team[k, order].append(bench(k, order, steps[k], threads=a.team, wavefront=w)[
                         "particle_steps_per_second"] / best)
                 else:
                     for v in variants or [None]:  # (a plain run before each variant's)
-                        runs[order].append(bench(k, order, steps))
+                        runs[k, order].append(bench(k, order, steps[k]))
                         if v is None:
                             continue
-                        waves[order, v].append(bench(k, order, steps, wavefront=v))
-                        gain[order, v].append(waves[order, v][-1]["particle_steps_per_second"] /
-                                              runs[order][-1]["particle_steps_per_second"])
-        for order, rs in runs.items():
+                        ws = waves[k, order, v]
+                        ws.append(bench(k, order, steps[k], wavefront=v))
+                        gain[k, order, v].append(ws[-1]["particle_steps_per_second"] /
+                                                 runs[k, order][-1]["particle_steps_per_second"])
+    for k in tiles:
+        n = n0 * copies(k)
+        for order in orders:
+            rs = runs[k, order]
             rate = statistics.median(r["particle_steps_per_second"] for r in rs)
-            rows.append(dict(n=n, tile=k, order=order, steps=steps, particle_steps_per_second=rate,
-                             ns_per_particle_step=1e9 / rate,
+            rows.append(dict(n=n, tile=k, order=order, steps=steps[k],
+                             particle_steps_per_second=rate, ns_per_particle_step=1e9 / rate,
                              contacts_per_disc=rs[0]["contacts"] / n,
                              peak_rss_mb=max(r["peak_rss_mb"] for r in rs)))
-            if team[order]:
-                rows[-1].update(team_threads=a.team,
-                                team_speedup=statistics.median(team[order]),
-                                team_speedup_min=min(team[order]),
-                                team_speedup_max=max(team[order]))
+            if team[k, order]:
+                ts = team[k, order]
+                rows[-1].update(team_threads=a.team, team_speedup=statistics.median(ts),
+                                team_speedup_min=min(ts), team_speedup_max=max(ts))
             for v in variants:
-                ws, g = waves[order, v], gain[order, v]
+                ws, g = waves[k, order, v], gain[k, order, v]
                 w = statistics.median(r["particle_steps_per_second"] for r in ws)
                 rows[-1].update({f"waves_{v}_levels": ws[0]["wavefront"],
                                  f"waves_{v}_as_waves": statistics.median(map(as_waves, ws)),
