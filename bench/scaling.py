@@ -4,7 +4,9 @@ about 10^3 to 10^6 discs with a 1024-disc state), with the discs in three orders
 (each tile's discs contiguous), shuffled (a long-mixed sample: neighbours anywhere in
 memory) and sorted along rows of cells (what spatial sorting gives). Medians of R runs per
 point: R rounds, each running every point in turn (so that a slow phase of the machine falls
-on every N alike); prints a Markdown table and writes --csv FILE.
+on every N alike); with --wavefront, a step-by-step run before each variant's, so that
+column is a median of R times the variants' runs. Prints a Markdown table and writes --csv
+FILE.
 
 --team T (an OpenMP build): also a team of T threads at every point, on every CPU this
 process may use, and its speed-up over one thread: in each round one thread runs pinned to

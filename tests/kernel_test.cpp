@@ -249,7 +249,8 @@ void require_same_run(const Sim& a, const Sim& b) {
 
 template <class Step, class Law>
 void waves_match_steps(Law law, int threads = 1) {
-  for (std::size_t levels : {2u, 3u, 8u, 12u}) {  // (12: the automatic choice's most)
+  // (12: a team's automatic most; one thread's, up to 40, in the trial's test below)
+  for (std::size_t levels : {2u, 3u, 8u, 12u}) {
     // (80 x 64 discs: several of a wave's blocks, on each thread of a team)
     auto step_by_step = lively_sample<Law, Step>(law, 80, 64);
     auto waved = lively_sample<Law, Step>(law, 80, 64);
@@ -421,8 +422,9 @@ BOOST_AUTO_TEST_CASE(the_automatic_choice_times_both_ways_between_its_thresholds
     require_same_run(step_by_step, automatic);
   }
   const auto& c = automatic.wave_counts();
-  BOOST_TEST_MESSAGE("the trial: " << c.rounds << " rounds as waves (" << c.undone << " undone), "
-                                   << c.stepped << " stepped one at a time");
+  BOOST_TEST_MESSAGE("the trial: " << automatic.wave_levels() << " steps in flight, " << c.rounds
+                                   << " rounds as waves (" << c.undone << " undone), " << c.stepped
+                                   << " stepped one at a time");
   BOOST_TEST(c.rounds >= Sim::wave_trial_rounds);
   BOOST_TEST(c.stepped >= Sim::wave_trial_rounds * Sim::wave_trial_burst);
   BOOST_TEST(step_by_step.wave_counts().rounds == 0u);

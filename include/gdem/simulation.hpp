@@ -374,8 +374,8 @@ class Simulation {
   }
   /// Rounds run as waves, and rounds undone and stepped one by one (a rebuild of the list, or
   /// a pair with no normal, met by one of their steps), since construction.
-  /// `stepped`: rounds' steps that the automatic choice stepped one at a time, in its trial or
-  /// as its choice (WaveTrial).
+  /// `stepped`: rounds that the automatic choice stepped one at a time (their steps, in rounds'
+  /// worth), in its trial or as its choice (WaveTrial).
   struct WaveCounts {
     std::size_t rounds = 0, undone = 0, stepped = 0;
   };
