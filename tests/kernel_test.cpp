@@ -249,7 +249,7 @@ void require_same_run(const Sim& a, const Sim& b) {
 
 template <class Step, class Law>
 void waves_match_steps(Law law, int threads = 1) {
-  // (12: a team's automatic most; one thread's, up to 40, in the trial's test below)
+  // (12: a team's automatic most)
   for (std::size_t levels : {2u, 3u, 8u, 12u}) {
     // (80 x 64 discs: several of a wave's blocks, on each thread of a team)
     auto step_by_step = lively_sample<Law, Step>(law, 80, 64);
@@ -277,6 +277,30 @@ void waves_match_steps(Law law, int threads = 1) {
     BOOST_TEST(waved.particles().size() > 4u * decltype(waved)::wave_block);
     BOOST_TEST(waved.wave_levels() == levels);
   }
+  // One thread's automatic most (wave_max_levels, 40) in a calmer sample: a round runs only
+  // where the list lasts wave_patience rounds, which the lively one's does not at 40 steps.
+  const auto calm = [&] {
+    auto sim = lively_sample<Law, Step>(law, 80, 64);
+    for (auto& v : sim.particles().v) v *= 0.02;
+    sim.restart();
+    return sim;
+  };
+  auto step_by_step = calm(), waved = calm();
+  const std::size_t most = 40;  // (Simulation::wave_max_levels)
+  waved.set_wavefront(most);
+  if (threads > 1) waved.set_threads(threads);
+  for (std::size_t n : {1u, 500u, 33u, 900u}) {
+    step_by_step.run(n);
+    waved.run(n);
+    require_same_run(step_by_step, waved);
+  }
+  const auto& c = waved.wave_counts();
+  BOOST_TEST_MESSAGE(threads << " thread(s), calm, " << most << " levels: " << c.rounds
+                             << " rounds as waves, " << c.undone << " undone; "
+                             << waved.search().builds() << " list builds");
+  BOOST_TEST(c.rounds > 5u);
+  BOOST_TEST(c.undone > 0u);  // (rounds met rebuilds)
+  BOOST_TEST(waved.wave_levels() == most);
 }
 
 }  // namespace
@@ -301,21 +325,6 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(a_teams_waves_are_the_step_by_step_run_bit_for_bit
   contact::LinearFrictionless::Params frictionless;
   frictionless.normal = {1e4, 0.7};
   waves_match_steps<Step>(contact::LinearFrictionless(frictionless), 2);
-  // More levels than the automatic choice's most, in a calmer sample whose list lasts long
-  // enough for such rounds.
-  const auto calm = [] {
-    auto sim = lively_sample<contact::LinearFrictional, Step>(frictional(), 80, 64);
-    for (auto& v : sim.particles().v) v *= 0.05;
-    sim.restart();
-    return sim;
-  };
-  auto step_by_step = calm(), waved = calm();
-  waved.set_threads(2);
-  waved.set_wavefront(20);
-  step_by_step.run(700);
-  waved.run(700);
-  require_same_run(step_by_step, waved);
-  BOOST_TEST(waved.wave_counts().rounds > 5u);
 }
 
 BOOST_AUTO_TEST_CASE(waves_are_chosen_for_large_samples_in_spatial_order) {

@@ -352,9 +352,9 @@ class Simulation {
   /// The steps in flight that a run of one thread, or of two, uses now (the setting, or what
   /// `automatic` chooses for this many discs; 1 where waves cannot run).
   std::size_t wave_levels() const {
-    if (!wavefronts) return 1;
+    if (!wavefronts || threads_ > 2) return 1;  // (a larger team steps one at a time)
     if (wave_setting_ == automatic) return automatic_levels(p_.size(), gather_.widest, threads_);
-    return threads_ > 2 ? 1 : std::max<std::size_t>(wave_setting_, 1);
+    return std::max<std::size_t>(wave_setting_, 1);
   }
   /// The automatic choice for n discs whose list's widest entry spans `widest` discs, run by
   /// `threads` threads: one thread one step at a time below wave_trial_min discs, a team of
