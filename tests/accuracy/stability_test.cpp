@@ -34,9 +34,11 @@ constexpr double kn = 1e4;
 template <class Step>
 bool stable(double w_dt, double zeta) {
   using Sim = Simulation<contact::LinearFrictionless, Step, cell::Fixed, search::BruteForce>;
-  // 100 a stays far below the overlap (0.02): growth is seen before a contact opens and
-  // saturates it
-  const double a = 1e-6;
+  // A mode small enough to grow as the linear one: 100 a stays far below the overlap (0.02),
+  // and the dashpot's force far below the spring's, so that neither a contact's opening nor
+  // the clamp at fN = 0 holds its growth (an unstable mode of strong damping grows mostly in
+  // velocity: with a = 1e-6 the clamp held Gear's up to 17 % past its limit at zeta = 1).
+  const double a = 1e-10;
   auto [p, h, spacing] = test::alternating_chain<false>(0.02, Vec2(a, 0.0));
   const double omega = 2.0 * std::sqrt(kn / p.mass[0]);
   contact::LinearFrictionless::Params prm;
@@ -69,11 +71,35 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(critical_time_step_matches_the_declared_table, Ste
                                 << measured);
     BOOST_TEST(measured == Step::stability_limit(zeta), boost::test_tools::tolerance(0.01));
   }
-  if constexpr (std::is_same_v<Step, integrate::VelocityVerlet>) {
-    // Theory: the mode's damping ratio is z = sqrt(2) zeta (two contacts, m_ij = m / 2), and
-    // Verlet with the damping force on the half-step velocity is stable for
-    // omega dt < 2 (sqrt(1 + z^2) - z).
-    for (double zeta : {0.0, 0.5, 1.0}) {
+  // Theory for the table itself, the mode's damping ratio being z = sqrt(2) zeta (two
+  // contacts, m_ij = m / 2).
+  if constexpr (std::is_same_v<Step, integrate::Gear3>) {
+    // Gear's map of (x, dt v, dt^2 a / 2, dt^3 b / 6) over one step of x'' = -w^2 x - 2 z w x'
+    // (Pascal's predictor, the force at the predicted x and v, the corrector's coefficients):
+    // stable while its spectral radius is at most 1, sqrt(2) undamped.
+    const auto radius = [](double w, double z) {
+      const double c[4] = {Step::c0, Step::c1, Step::c2, Step::c3};
+      const double d[4] = {-0.5 * w * w, -z * w, -1.0, 0.0};  // (the corrector's difference)
+      Eigen::Matrix4d pascal, correct = Eigen::Matrix4d::Identity();
+      pascal << 1, 1, 1, 1, 0, 1, 2, 3, 0, 0, 1, 3, 0, 0, 0, 1;
+      for (int r = 0; r < 4; ++r)
+        for (int k = 0; k < 4; ++k) correct(r, k) += c[r] * d[k];
+      return (correct * pascal).eigenvalues().cwiseAbs().maxCoeff();
+    };
+    for (double zeta : integrate::stability_zetas) {
+      const double z = std::sqrt(2.0) * zeta;
+      const double limit = test::bisect_limit(
+          0.01, 4.0, [&](double w) { return radius(w, z) <= 1.0 + 1e-12; }, 1e-5);
+      BOOST_TEST_MESSAGE("Gear 3, zeta " << zeta << ": linear theory " << limit << ", table "
+                                         << Step::stability_limit(zeta));
+      BOOST_TEST(Step::stability_limit(zeta) == limit, boost::test_tools::tolerance(0.004));
+    }
+    BOOST_TEST(Step::stability_limit(0.0) == std::sqrt(2.0), boost::test_tools::tolerance(0.001));
+  } else {
+    // Velocity Verlet with the damping force on the half-step velocity, and symplectic Euler
+    // with it on the velocity before the kick (a leapfrog too: the same two-step map), are
+    // stable for omega dt < 2 (sqrt(1 + z^2) - z).
+    for (double zeta : integrate::stability_zetas) {
       const double z = std::sqrt(2.0) * zeta;
       BOOST_TEST(Step::stability_limit(zeta) == 2.0 * (std::sqrt(1.0 + z * z) - z),
                  boost::test_tools::tolerance(0.002));

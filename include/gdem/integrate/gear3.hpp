@@ -30,10 +30,14 @@ namespace gdem::integrate {
 struct Gear3 {
   /// Critical omega dt of the stiffest mode of a pre-compressed periodic chain against the
   /// contacts' damping ratio zeta (0, 0.1, ..., 0.9, 0.98, 1), measured by bisection
-  /// (tests/accuracy/stability_test.cpp re-measures and checks them). Undamped about sqrt(2),
-  /// damped far below Verlet's: 0.27 at the study's zeta = 0.7 against Verlet's 0.84.
+  /// (tests/accuracy/stability_test.cpp re-measures them, and checks them against the linear
+  /// stability of Gear's map on a damped oscillator). Undamped sqrt(2), damped far below
+  /// Verlet's: 0.27 at the study's zeta = 0.7 against Verlet's 0.84, 0.19 at zeta = 1.
+  /// (Until 2026-12-25 the entries from zeta = 0.8 on read 0.2390, 0.2295, 0.2171, 0.2219,
+  /// 1-17 % above the linear limit: measured with a mode so large that the dashpot's clamp at
+  /// fN = 0 held its growth.)
   static constexpr double critical_omega_dt[] = {1.4149, 0.9893, 0.7179, 0.5475, 0.4371, 0.3618,
-                                                 0.3066, 0.2666, 0.2390, 0.2295, 0.2171, 0.2219};
+                                                 0.3066, 0.2666, 0.2352, 0.2104, 0.1933, 0.1895};
   static double stability_limit(double zeta_mode) {
     return interpolate_limit(critical_omega_dt, zeta_mode);
   }

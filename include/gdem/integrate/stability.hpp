@@ -33,8 +33,9 @@ double interpolate_limit(const double (&table)[N], double zeta) {
 /// omega_max^2 = 6 kN / m_min, so f < limit(zeta) / sqrt(6). Damped contacts between unequal
 /// masses damp a packing's modes unevenly, which lowers the limit below the chain's: measured
 /// on a jammed polydisperse packing (tests/accuracy/stability_test.cpp) the critical f is
-/// 0.88 to 1.18 times limit(zeta) / sqrt(6), the lowest for Gear at zeta = 1, so the bound
-/// keeps a factor `packing_margin` below it.
+/// 1.03 to 1.18 times limit(zeta) / sqrt(6) (zeta 0, 0.7 and 1; the lowest for Gear at 0.7
+/// and 1, 1.04 and 1.03; 2026-12-25, since Gear's table was corrected from zeta = 0.8 on), so
+/// the bound keeps a factor `packing_margin` below it.
 inline constexpr double packing_margin = 0.8;
 
 template <class Step>
