@@ -172,6 +172,12 @@ BOOST_AUTO_TEST_CASE(the_team_barrier_holds_every_thread_until_all_have_written)
     BOOST_TEST(behind == 0);
   }
 #else
+  // (built without OpenMP: one thread; the barrier passes at once, its last step run once)
+  BOOST_TEST(parallel::team_size() == 1);
+  parallel::Barrier alone;
+  int completions = 0;
+  alone.wait([&] { ++completions; });
+  BOOST_TEST(completions == 1);
   BOOST_TEST_MESSAGE("built without OpenMP: no teams");
 #endif
 }

@@ -320,7 +320,11 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(a_teams_waves_are_the_step_by_step_run_bit_for_bit
   // Two threads with several steps in flight, each sweeping its half of the discs (thread 1
   // downwards) and waiting for the other only where their halves meet: the same trajectory
   // as one thread step by step, rounds undone by rebuilds included.
-  if (!parallel::available) return;
+  if (!parallel::available) {  // (built without OpenMP: a team is refused, not run alone)
+    auto sim = lively_sample<contact::LinearFrictional, Step>(frictional());
+    BOOST_CHECK_THROW(sim.set_threads(2), std::invalid_argument);
+    return;
+  }
   waves_match_steps<Step>(frictional(), 2);
   contact::LinearFrictionless::Params frictionless;
   frictionless.normal = {1e4, 0.7};

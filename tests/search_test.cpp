@@ -109,6 +109,66 @@ BOOST_AUTO_TEST_CASE(verlet_list_never_misses_a_contact_while_the_cell_shears) {
   BOOST_TEST(sim.search().builds() > 5u);
 }
 
+namespace {
+// A search that lists the brute-force pairs and, from its `faulty_from`th build on, breaks
+// the driver's contract on its second entry: out of order, j < i, or an image shift of 2.
+enum class Fault { swapped, reversed, far_image };
+struct FaultySearch {
+  Fault fault;
+  int faulty_from;
+  mutable int built = 0;
+  bool needs_rebuild(const std::vector<Vec2>&, const Mat2&) const { return true; }
+  void invalidate() {}
+  double skin() const { return 0.0; }
+  void build(const std::vector<Vec2>& s, const std::vector<double>& radius, const Mat2& h,
+             PairList& list) const {
+    search::BruteForce{}.build(s, radius, h, list);
+    if (++built < faulty_from) return;
+    BOOST_TEST_REQUIRE(list.size() == 2u);  // (0, 1) and (1, 2)
+    if (fault == Fault::swapped) {
+      std::swap(list.i[0], list.i[1]);
+      std::swap(list.j[0], list.j[1]);
+    } else if (fault == Fault::reversed) {
+      std::swap(list.i[1], list.j[1]);
+    } else {
+      list.shift[1] = Vec2(2.0, 0.0);
+    }
+  }
+};
+static_assert(NeighbourSearch<FaultySearch>);
+}  // namespace
+
+BOOST_AUTO_TEST_CASE(a_search_that_breaks_the_half_lists_order_is_refused_by_name) {
+  // The driver checks every build of the list (README, "A neighbour search must list each
+  // pair once"): at construction and at a rebuild inside a run, the error names the entry.
+  using Sim =
+      Simulation<contact::LinearFrictionless, integrate::VelocityVerlet, cell::Fixed, FaultySearch>;
+  const auto make = [](Fault fault, int faulty_from) {
+    const Mat2 h = test::square(10.0);
+    auto p = test::discs<false>(
+        h, {{Vec2(4.0, 5.0), 0.5}, {Vec2(4.9, 5.0), 0.5}, {Vec2(5.8, 5.0), 0.5}});
+    return Sim(contact::LinearFrictionless({1e4, 0.5}), cell::Fixed(h),
+               FaultySearch{fault, faulty_from}, std::move(p), 1e-4);
+  };
+  const auto says = [](const char* what) {
+    return [what](const std::logic_error& e) {
+      BOOST_TEST_MESSAGE(e.what());
+      return std::string(e.what()).find(what) != std::string::npos;
+    };
+  };
+  BOOST_CHECK_EXCEPTION(make(Fault::swapped, 1), std::logic_error,
+                        says("pair 1 (0, 1) breaks the half list's order"));
+  BOOST_CHECK_EXCEPTION(make(Fault::reversed, 1), std::logic_error,
+                        says("pair 1 (2, 1) breaks the half list's order"));
+  BOOST_CHECK_EXCEPTION(make(Fault::far_image, 1), std::logic_error,
+                        says("pair 1 an image shift outside {-1, 0, 1}"));
+  // A sound first build, then a faulty one during the steps: the run throws.
+  auto sim = make(Fault::swapped, 3);
+  BOOST_CHECK_EXCEPTION(sim.run(10), std::logic_error,
+                        says("pair 1 (0, 1) breaks the half list's order"));
+  BOOST_TEST(sim.search().built == 3);
+}
+
 BOOST_AUTO_TEST_CASE(verlet_list_refuses_a_zero_skin) {
   BOOST_CHECK_THROW(search::VerletList(0.0), std::invalid_argument);
 }

@@ -87,6 +87,23 @@ Chain<R> alternating_chain(double delta, const Vec2& u, const Vec2& v = Vec2::Ze
   return {discs<R>(h, chain), h, spacing};
 }
 
+/// The clamped linear spring-dashpot collision (force max(0, k h + g hdot)), after
+/// Schwager & Poeschel, Phys. Rev. E 75 (2007) 051304: the overlap follows
+/// h = (v0/w) exp(-b t) sin(w t), b = zeta w0, w = w0 sqrt(1 - zeta^2), w0 = sqrt(k/m_ij),
+/// and the force vanishes (the contact ends) when tan(w t) = -2 b w / (w0^2 - 2 b^2),
+/// before the overlap does. At critical damping (zeta = 1) h = v0 t exp(-w0 t), and
+/// k h + g hdot = m_ij w0 v0 exp(-w0 t) (2 - w0 t) vanishes at w0 t = 2: e = exp(-2).
+struct Analytic {
+  double duration;
+  double restitution;
+};
+inline Analytic clamped_collision(double k, double m_ij, double zeta) {
+  const double w0 = std::sqrt(k / m_ij), b = zeta * w0, w = w0 * std::sqrt(1.0 - zeta * zeta);
+  if (zeta == 1.0) return {2.0 / w0, std::exp(-2.0)};
+  const double tc = (pi - std::atan2(2.0 * b * w, w0 * w0 - 2.0 * b * b)) / w;
+  return {tc, std::exp(-b * tc) * (b * std::sin(w * tc) - w * std::cos(w * tc)) / w};
+}
+
 /// Steps a head-on collision of discs 0 and 1 (approaching along x at relative speed
 /// `approach`) until their first contact ends; returns the restitution coefficient.
 template <class Sim>

@@ -14,23 +14,6 @@ using test::Steppers;
 
 namespace {
 
-/// The clamped linear spring-dashpot collision (force max(0, k h + g hdot)), after
-/// Schwager & Poeschel, Phys. Rev. E 75 (2007) 051304: the overlap follows
-/// h = (v0/w) exp(-b t) sin(w t), b = zeta w0, w = w0 sqrt(1 - zeta^2), w0 = sqrt(k/m_ij),
-/// and the force vanishes (the contact ends) when tan(w t) = -2 b w / (w0^2 - 2 b^2),
-/// before the overlap does. At critical damping (zeta = 1) h = v0 t exp(-w0 t), and
-/// k h + g hdot = m_ij w0 v0 exp(-w0 t) (2 - w0 t) vanishes at w0 t = 2: e = exp(-2).
-struct Analytic {
-  double duration;
-  double restitution;
-};
-Analytic clamped_collision(double k, double m_ij, double zeta) {
-  const double w0 = std::sqrt(k / m_ij), b = zeta * w0, w = w0 * std::sqrt(1.0 - zeta * zeta);
-  if (zeta == 1.0) return {2.0 / w0, std::exp(-2.0)};
-  const double tc = (pi - std::atan2(2.0 * b * w, w0 * w0 - 2.0 * b * b)) / w;
-  return {tc, std::exp(-b * tc) * (b * std::sin(w * tc) - w * std::cos(w * tc)) / w};
-}
-
 struct Measured {
   double duration;
   double restitution;
@@ -80,7 +63,7 @@ constexpr double duration_tolerance_in_steps<integrate::Gear3> = 1.0;
 
 BOOST_AUTO_TEST_CASE_TEMPLATE(restitution_and_duration_match_the_linear_dashpot, Step, Steppers) {
   for (double zeta : zetas) {
-    const auto exact = clamped_collision(kn, m_ij, zeta);
+    const auto exact = test::clamped_collision(kn, m_ij, zeta);
     const double dt = 0.02 * std::sqrt(2.0 * m_ij / kn);
     const auto got = collide<Step>(zeta, 0.02, kn);
     const double de = got.restitution - exact.restitution;
@@ -92,7 +75,8 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(restitution_and_duration_match_the_linear_dashpot,
                                 << " relative)");
     BOOST_TEST(std::abs(de) <= restitution_tolerance, "zeta " << zeta);
     BOOST_TEST(std::abs(dtc) <= duration_tolerance_in_steps<Step> * dt, "zeta " << zeta);
-    // Ten times smaller steps: the errors shrink at least tenfold (first order or better).
+    // Ten times smaller steps: the errors fall within a tenth of the tolerances above (as
+    // first order or better would make errors as large as those tolerances).
     const auto fine = collide<Step>(zeta, 0.002, kn);
     BOOST_TEST(std::abs(fine.restitution - exact.restitution) <= 0.1 * restitution_tolerance,
                "zeta " << zeta << " fine " << fine.restitution);

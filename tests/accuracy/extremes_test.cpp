@@ -92,7 +92,7 @@ BOOST_AUTO_TEST_CASE(stiffness_from_soft_to_very_stiff_gives_the_same_restitutio
   // 1e2 to 1e7 at the same dt factor gives the same e (to the sampling of the contact start).
   using Sim =
       Simulation<contact::LinearFrictionless, integrate::Gear3, cell::Fixed, search::BruteForce>;
-  double first = -1.0;
+  double lowest = 1.0, highest = 0.0;
   for (double kn : {1e2, 1e4, 1e7}) {
     auto p = test::discs<false>(
         test::square(10.0),
@@ -100,14 +100,18 @@ BOOST_AUTO_TEST_CASE(stiffness_from_soft_to_very_stiff_gives_the_same_restitutio
     contact::LinearFrictionless::Params prm;
     prm.normal.kn = kn;
     prm.normal.zeta = 0.5;
-    const double dt = 0.02 * std::sqrt(p.mass[0] / kn);
+    const double dt = 0.02 * std::sqrt(p.mass[0] / kn), m_ij = 0.5 * p.mass[0];
     Sim sim(contact::LinearFrictionless(prm), cell::Fixed(test::square(10.0)), search::BruteForce{},
             std::move(p), dt);
     const double e = test::collide(sim, 0.1);
-    BOOST_TEST_MESSAGE("kn " << kn << ": e = " << e);
-    if (first < 0.0) first = e;
-    BOOST_TEST(e == first, tt::tolerance(1e-4));
+    // (the clamped dashpot's e depends on zeta alone; collision_test's tolerance at this dt)
+    const double exact = test::clamped_collision(kn, m_ij, 0.5).restitution;
+    BOOST_TEST_MESSAGE("kn " << kn << ": e = " << e << " (exact " << exact << ")");
+    BOOST_TEST(std::abs(e - exact) <= 0.005, "kn " << kn);
+    lowest = std::min(lowest, e);
+    highest = std::max(highest, e);
   }
+  BOOST_TEST(highest - lowest <= 1e-4 * lowest);
 }
 
 BOOST_AUTO_TEST_CASE(simple_shear_to_gamma_5_remaps_without_losing_a_contact_or_spring) {

@@ -178,7 +178,9 @@ def main():
         print(f"SIGTERM: exit 143, checkpoint written in stage {ck['stage']} at step "
               f"{sim.get('steps')}, resumed: " + ("identical" if not problems else "; ".join(problems)))
         failures += [f"SIGTERM: {p}" for p in problems]
-        if sim.get("v"):
+        if not sim.get("v"):
+            failures.append("SIGTERM: its checkpoint holds no velocities to nudge")
+        else:
             sim["v"][0] += 1e-9
             with open(os.path.join(nudged, "checkpoint.json"), "w") as f:
                 json.dump(ck, f)

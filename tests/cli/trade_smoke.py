@@ -15,6 +15,7 @@ peaks 0.27-0.45 (median 0.388) and 0.36-0.55 (median 0.435), higher for B-0.5 at
 12 settings.
 """
 import csv
+import math
 import os
 import shutil
 import statistics
@@ -46,10 +47,12 @@ for r in rows:
         for k in ("e_iso", "z_star", "peak", "gamma_peak", "steady", "eps_v"):
             check(float(r["err_" + k]) == 0.0, f"{r['name']}: reference error {k} not 0")
     elif r["status"] == "ok":
-        check(all(r["err_" + k] != "" and float(r["err_" + k]) >= 0.0
+        check(all(r["err_" + k] != "" and math.isfinite(float(r["err_" + k]))
                   for k in ("e_iso", "peak")), f"{r['name']}: no error measured")
     past = r["integrator"] == "gear3" and float(r["dt_factor"]) > 0.1
     check((r["past_bound"] == "True") == past, f"{r['name']}: past_bound {r['past_bound']}")
+    # (only a point past the stability bound may fail: every other one must have run)
+    check(r["status"] == "ok" or past, f"{r['name']}: status {r['status']} within the bound")
 refs = {(r["sample"], r["axis"]): r for r in rows if r["role"] == "reference"}
 check(len(refs) == 6, f"expected a reference per sample and axis, got {sorted(refs)}")
 b0, b5 = refs.get(("B-0", "dt")), refs.get(("B-0.5", "dt"))

@@ -6,14 +6,23 @@ import sys
 out = sys.argv[1]
 
 
-def last(name):
+runs = ("prep-A-0", "prep-A-1", "prep-B-1", "shear-short-A-1", "shear-short-B-1")
+summaries = {}
+for name in runs:
     with open(f"{out}/{name}/summary.json") as f:
-        return json.load(f)["stages"][-1]
+        summaries[name] = json.load(f)
+
+
+def last(name):
+    return summaries[name]["stages"][-1]
 
 
 a0, a1, b1 = last("prep-A-0"), last("prep-A-1"), last("prep-B-1")
 sa, sb = last("shear-short-A-1"), last("shear-short-B-1")
+unconverged = [name for name in runs if not summaries[name]["converged"]]
 checks = [
+    ("every run reached its stages' equilibria (summary.json: converged)", not unconverged,
+     f"not converged: {', '.join(unconverged) or 'none'}"),
     ("frictionless packing is isostatic: |Z* - 4| < 0.1", abs(a0["coordination"] - 4.0) < 0.1,
      f"Z*(A-0) = {a0['coordination']:.3f}"),
     ("A-0 is as dense as the study's (e within 0.01 of 0.1865)", abs(a0["void_ratio"] - 0.1865) < 0.01,
