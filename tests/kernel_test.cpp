@@ -249,15 +249,21 @@ void require_same_run(const Sim& a, const Sim& b) {
 
 template <class Step, class Law>
 void waves_match_steps(Law law, int threads = 1) {
-  // (12: a team's automatic most)
-  for (std::size_t levels : {2u, 3u, 8u, 12u}) {
-    // (80 x 64 discs: several of a wave's blocks, on each thread of a team)
-    auto step_by_step = lively_sample<Law, Step>(law, 80, 64);
-    auto waved = lively_sample<Law, Step>(law, 80, 64);
+  // (80 x 64 discs: several of a wave's blocks, on each thread of a team)
+  const auto sample = [&] { return lively_sample<Law, Step>(law, 80, 64); };
+  // The same lattice squeezed by 8 %, every disc pressed into its six neighbours, with a list
+  // of one level and twice the skin: contacts throughout, and a list that lasts long rounds.
+  const auto pressed = [&] {
+    auto st = lively_state(80, 64);
+    st.h *= 0.92;
+    return sample_of<Law, Step>(law, st, 0.1, 0.1);
+  };
+  // Both through runs of these lengths, the same state after each; the waved one's counts.
+  const auto side_by_side = [&](auto& step_by_step, auto& waved, std::size_t levels,
+                                std::initializer_list<std::size_t> runs) {
     waved.set_wavefront(levels);
     if (threads > 1) waved.set_threads(threads);
-    // runs of odd lengths: rounds cut short at a run's end, and a run of one step
-    for (std::size_t n : {1u, 50u, 7u, 1u, 300u, 400u}) {
+    for (std::size_t n : runs) {
       step_by_step.run(n);
       waved.run(n);
       require_same_run(step_by_step, waved);
@@ -267,6 +273,14 @@ void waves_match_steps(Law law, int threads = 1) {
                                << " rounds as waves, " << c.undone << " undone; "
                                << waved.search().builds() << " list builds, "
                                << waved.pairs().size() << " entries");
+    BOOST_TEST(waved.wave_levels() == levels);
+    return c;
+  };
+  // (12: a team's automatic most)
+  for (std::size_t levels : {2u, 3u, 8u, 12u}) {
+    auto step_by_step = sample(), waved = sample();
+    // runs of odd lengths: rounds cut short at a run's end, and a run of one step
+    const auto c = side_by_side(step_by_step, waved, levels, {1u, 50u, 7u, 1u, 300u, 400u});
     // Not vacuous: rounds ran as waves, and rounds met a rebuild and were undone; the list
     // (the Verlet list's inner one, rebuilt from its candidates) spans several chunks and
     // blocks of discs.
@@ -275,32 +289,22 @@ void waves_match_steps(Law law, int threads = 1) {
     BOOST_TEST(waved.search().candidate_builds() < waved.search().builds());
     BOOST_TEST(waved.pairs().size() > 8u * decltype(waved)::virial_chunk);
     BOOST_TEST(waved.particles().size() > 4u * decltype(waved)::wave_block);
-    BOOST_TEST(waved.wave_levels() == levels);
   }
-  // One thread's automatic most (wave_max_levels, 40) in a calmer sample: a round runs only
-  // where the list lasts wave_patience rounds, which the lively one's does not at 40 steps.
-  const auto calm = [&] {
-    auto sim = lively_sample<Law, Step>(law, 80, 64);
-    for (auto& v : sim.particles().v) v *= 0.02;
-    sim.restart();
-    return sim;
-  };
-  auto step_by_step = calm(), waved = calm();
-  const std::size_t most = 40;  // (Simulation::wave_max_levels)
-  waved.set_wavefront(most);
-  if (threads > 1) waved.set_threads(threads);
-  for (std::size_t n : {1u, 500u, 33u, 900u}) {
-    step_by_step.run(n);
-    waved.run(n);
-    require_same_run(step_by_step, waved);
-  }
-  const auto& c = waved.wave_counts();
-  BOOST_TEST_MESSAGE(threads << " thread(s), calm, " << most << " levels: " << c.rounds
-                             << " rounds as waves, " << c.undone << " undone; "
-                             << waved.search().builds() << " list builds");
+  // One thread's automatic most (Simulation::wave_max_levels, 40) in a pressed sample: a
+  // round runs only where the list lasts wave_patience rounds, which the lively one's does
+  // not. Then a kick, the same to both, makes the list's rebuilds fall inside rounds.
+  auto step_by_step = pressed(), waved = step_by_step;
+  side_by_side(step_by_step, waved, 40, {1u, 500u, 33u, 400u});
+  for (auto* sim : {&step_by_step, &waved})
+    for (auto& v : sim->particles().v) v *= 10.0;
+  const auto c = side_by_side(step_by_step, waved, 40, {300u, 41u});
   BOOST_TEST(c.rounds > 5u);
   BOOST_TEST(c.undone > 0u);  // (rounds met rebuilds)
-  BOOST_TEST(waved.wave_levels() == most);
+  BOOST_TEST(waved.pairs().size() > 8u * decltype(waved)::virial_chunk);
+  std::size_t touching = 0;
+  waved.for_each_contact([&](auto...) { ++touching; });
+  BOOST_TEST_MESSAGE("pressed: " << touching << " contacts at the end");
+  BOOST_TEST(touching > waved.particles().size());
 }
 
 }  // namespace

@@ -682,12 +682,19 @@ class Simulation {
   struct WaveExchange;  // (below, with the rounds' other state)
   void steps_in_waves(std::size_t n, std::exception_ptr& error) {
     const auto team = std::size_t(parallel::team_size()), t = std::size_t(parallel::team_rank());
+    // (the step this run started from: steps_ itself moves on while a team's thread may
+    // still read it, but every thread counts `done` alike)
+    const std::size_t first = steps_;
     try {
       for (std::size_t done = 0; done < n;) {
         const std::size_t levels = std::min(wave_levels(), n - done);
-        // (a round pays where the list lasts: one undone by a rebuild is lost work; every
-        // thread of a team decides alike: the list and its life change only in a team's step)
-        const bool lasting = list_life_ >= wave_patience * levels;
+        // (a round pays where the list lasts: one undone by a rebuild is lost work. Its life
+        // is the longer of the last list's and the present one's age: a calm sample's list,
+        // built once after a short-lived one, may never be rebuilt. Every thread of a team
+        // decides alike: the list, its life and its build's step change only in a team's
+        // step, before its barriers)
+        const std::size_t now = first + done, age = now > built_at_ ? now - built_at_ : 0;
+        const bool lasting = std::max(list_life_, age) >= wave_patience * levels;
         // (below wave_min one thread's automatic choice times whole rounds both ways)
         const bool timed = team == 1 && lasting && levels > 1 && levels == wave_levels() &&
                            wave_setting_ == automatic && p_.size() < wave_min;
@@ -1030,8 +1037,9 @@ class Simulation {
   // at 181476, 1.23 and 1.88 at 504100, 1.18 and 1.86 at 988036; at N = 5041 waves lost
   // (1.42 against 1.62 with 8 steps in flight).
   static constexpr std::size_t team_wave_min = 4 * large_sample;
-  // Rounds run only while the list's last life (the steps between its two latest builds) is
-  // at least this many rounds long; otherwise the steps run one by one (a granular gas).
+  // Rounds run only while the list's life (the steps between its two latest builds, or the
+  // present list's age if longer) is at least this many rounds long; otherwise the steps run
+  // one by one (a granular gas).
   static constexpr std::size_t wave_patience = 8;
   // The automatic choice's trial (one thread, wave_trial_min to wave_min discs): a round as
   // waves and wave_trial_burst rounds' steps one at a time, in turn, each timed in ticks per
