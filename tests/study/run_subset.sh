@@ -8,13 +8,15 @@ bin=$1 root=$2 out=$3
 quick="$root/examples/paper/quick"
 rm -rf "$out" && mkdir -p "$out"
 run() { "$bin" "$1" --out "$out/$2" 2> "$out/$2.log" || { echo "$2 failed:"; tail -5 "$out/$2.log"; exit 1; }; }
-# two runs side by side, each of whose failures fails the check (a bare `wait` returns 0
-# whatever its jobs did: each job is waited for by its own pid)
+# two runs side by side, either's failure failing the check once both have ended (a bare
+# `wait` returns 0 whatever its jobs did: each job is waited for by its own pid)
 pair() {
   run "$1" "$2" & local first=$!
   run "$3" "$4" & local second=$!
-  wait "$first" || exit 1
-  wait "$second" || exit 1
+  local failed=0
+  wait "$first" || failed=1
+  wait "$second" || failed=1
+  [ "$failed" = 0 ] || exit 1
 }
 run "$quick/prep-A-0.json" prep-A-0
 pair "$quick/prep-A-1.json" prep-A-1 "$quick/prep-B-1.json" prep-B-1
