@@ -10,7 +10,10 @@
 #include "support.hpp"
 
 using namespace gdem;
+// Every law: no force apart, Newton's third law. A new law is added here.
 using Laws = boost::mpl::list<contact::LinearFrictional, contact::LinearFrictionless>;
+// The laws whose normal slot is the linear spring-dashpot (contact::LinearNormal).
+using LinearLaws = boost::mpl::list<contact::LinearFrictional, contact::LinearFrictionless>;
 
 namespace {
 constexpr double round_off = 1e-12;  // relative tolerance for results exact up to rounding
@@ -55,7 +58,7 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(forces_obey_newtons_third_law, Law, Laws) {
   BOOST_TEST(total.norm() <= round_off * scale);
 }
 
-BOOST_AUTO_TEST_CASE_TEMPLATE(normal_force_is_never_attractive, Law, Laws) {
+BOOST_AUTO_TEST_CASE_TEMPLATE(normal_force_is_never_attractive, Law, LinearLaws) {
   const Law law{};
   typename Law::History hist{};
   // Receding fast with a small overlap: the spring-dashpot sum is negative, the force is 0,
@@ -65,7 +68,7 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(normal_force_is_never_attractive, Law, Laws) {
   BOOST_TEST(c.ft == 0.0);
 }
 
-BOOST_AUTO_TEST_CASE_TEMPLATE(normal_force_is_spring_plus_dashpot, Law, Laws) {
+BOOST_AUTO_TEST_CASE_TEMPLATE(normal_force_is_spring_plus_dashpot, Law, LinearLaws) {
   typename Law::Params prm;
   prm.normal.kn = 2e4;
   prm.normal.zeta = 0.3;

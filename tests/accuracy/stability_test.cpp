@@ -167,8 +167,8 @@ const Packing& jammed_packing() {
 }
 
 // Whether undamped vibrations about the packing, started by random velocities of 1e-7
-// (displacements far below the overlaps, so no contact opens), stay below 100 times that for 4000
-// steps of dt = w_dt / omega_max.
+// (displacements far below the overlaps, so no contact opens), stay below 1e-2 (a blow-up, 10^5
+// times that) for 4000 steps of dt = w_dt / omega_max.
 template <class Step>
 bool packing_stable(double w_dt, double zeta) {
   using Sim = Simulation<contact::LinearFrictionless, Step, cell::Fixed, search::VerletList>;
