@@ -1,8 +1,11 @@
 // Measures: stress tensor, void ratio, coordination with rattlers, unbalanced force, energy.
 #define BOOST_TEST_MODULE measures
+#include <boost/mpl/list.hpp>
 #include <boost/test/unit_test.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include "gdem/catalogue.hpp"
 #include "gdem/measure/coordination.hpp"
@@ -74,6 +77,39 @@ BOOST_AUTO_TEST_CASE(kinetic_stress_is_the_sum_of_m_v_v_over_every_disc) {
   BOOST_TEST(kinetic(0, 1) == xy / area, tt::tolerance(round_off));
   BOOST_TEST(kinetic(1, 0) == xy / area, tt::tolerance(round_off));
   BOOST_TEST(kinetic(1, 1) == yy / area, tt::tolerance(round_off));
+}
+
+// A fixed cell's kernel sums no virial: stress() sums it from the pairs' stored forces when
+// asked. A Controlled cell held still (every component strain-controlled at rate 0) sums it
+// in the kernel at every evaluation. Both run the same frictional sample, so both ways must
+// give the same virial: to rounding for the kick-drift steppers, which leave the positions
+// where the forces saw them; Gear's corrector moves them after the forces: 1.2e-5 of the
+// virial in this rattling sample, whose stiffest contacts have omega dt = 0.16.
+using VirialSteppers =
+    boost::mpl::list<integrate::VelocityVerlet, integrate::SymplecticEuler, integrate::Gear3>;
+BOOST_AUTO_TEST_CASE_TEMPLATE(a_fixed_cells_virial_on_demand_is_the_kernels, Step, VirialSteppers) {
+  auto p = test::random_discs<true>(300, 0.1, 0.3, 17, 1.0);
+  const Mat2 h = test::square(test::side_for_void_ratio(p, 0.2));
+  contact::LinearFrictional law({{1e4, 0.5}, {1.0, 0.5, 0.0}});
+  cell::Control still;
+  still.mass = 1.0;
+  Simulation<contact::LinearFrictional, Step, cell::Fixed, search::VerletList> fixed(
+      law, cell::Fixed(h), search::VerletList(0.05), p, 2e-4);
+  Simulation<contact::LinearFrictional, Step, cell::Controlled, search::VerletList> held(
+      law, cell::Controlled(h, still), search::VerletList(0.05), p, 2e-4);
+  static_assert(!decltype(fixed)::sums_virial && decltype(held)::sums_virial);
+  double worst = 0.0;
+  for (int round = 0; round < 5; ++round) {
+    fixed.run(20);
+    held.run(20);
+    BOOST_REQUIRE(held.cell().h() == h);
+    BOOST_REQUIRE(fixed.pairs().size() > 300u);
+    const Mat2 a = fixed.contact_virial(), b = held.contact_virial();
+    worst = std::max(worst, (a - b).norm() / b.norm());
+    BOOST_REQUIRE(fixed.particles().s == held.particles().s);  // (the same trajectory)
+  }
+  BOOST_TEST_MESSAGE("largest relative difference " << worst);
+  BOOST_TEST(worst < (std::is_same_v<Step, integrate::Gear3> ? 1e-4 : 1e-12));
 }
 
 BOOST_AUTO_TEST_CASE(void_ratio_is_cell_area_over_disc_area_minus_one) {

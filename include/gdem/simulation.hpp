@@ -67,7 +67,8 @@ concept tests_blocks = requires(const Search& q, const std::vector<Vec2>& s, con
 ///
 /// What the scene does not need does not exist: with a law that produces no torque the
 /// discs have no angular state and no rotation is integrated; with an empty History the
-/// driver stores no per-contact history; with a fixed cell no affine term is computed.
+/// driver stores no per-contact history; with a fixed cell no affine term is computed, and
+/// the contact virial is summed only when the stress is asked for (contact_virial).
 template <ContactLaw Law, Stepper Step, PeriodicCell Cell, NeighbourSearch Search>
 class Simulation {
  public:
@@ -83,6 +84,9 @@ class Simulation {
   /// Whether one thread can run steps as waves (set_wavefront): a cell without dynamics and a
   /// search that tests a block of discs for a rebuild (the Verlet list).
   static constexpr bool wavefronts = !Cell::deforming && tests_blocks<Search>;
+  /// Whether the kernel sums the contact virial at every force evaluation: where the cell's
+  /// dynamics read the stress every step (contact_virial).
+  static constexpr bool sums_virial = Cell::deforming;
 
   Simulation(Law law, Cell cell, Search search, ParticleState particles, double dt)
       : law_(std::move(law)),
@@ -139,12 +143,28 @@ class Simulation {
   }
 
   /// Stress tensor sigma = (1/A) [sum_c f_c (x) l_c + sum_i m_i v~_i (x) v~_i], compression
-  /// positive: f_c the force on j from i, l_c = r_j - r_i. The contact sum is accumulated
-  /// while the forces are computed (at the positions the forces saw); the kinetic sum is
-  /// KineticStress's, the same bits as a deforming cell's team forms for the cell's correct.
-  Mat2 stress() const { return (contact_virial_ + KineticStress::of(p_)) / cell_.area(); }
+  /// positive: f_c the force on j from i, l_c = r_j - r_i, of the last force evaluation
+  /// (contact_virial); the kinetic sum is KineticStress's, the same bits as a deforming cell's
+  /// team forms for the cell's correct.
+  Mat2 stress() const { return (contact_virial() + KineticStress::of(p_)) / cell_.area(); }
   /// The contact part alone, sum_c f_c (x) l_c / A.
-  Mat2 contact_stress() const { return contact_virial_ / cell_.area(); }
+  Mat2 contact_stress() const { return contact_virial() / cell_.area(); }
+  /// sum_c f_c (x) l_c. A deforming cell's kernel sums it at every evaluation, at the positions
+  /// the forces saw, since the cell's correct reads it (sums_virial). A fixed cell's step
+  /// never reads it, so its kernel does not sum it: it is summed here, when asked (O(pairs)),
+  /// from the pairs' stored forces and the present branch vectors. Those are the positions
+  /// the forces saw for the kick-drift steppers, whose correct moves only velocities; Gear's
+  /// corrector moves the positions after the forces by a little (measure_test: 1.2e-5 of the
+  /// virial in a rattling sample whose stiffest contacts have omega dt = 0.16).
+  Mat2 contact_virial() const {
+    if constexpr (sums_virial) {
+      return contact_virial_;
+    } else {
+      Mat2 v = Mat2::Zero();
+      for_each_contact([&](auto, auto, const Vec2& l, const Vec2& f) { v -= f * l.transpose(); });
+      return v;
+    }
+  }
 
   /// Calls f(i, j, r_ij, force_on_i) for every force-carrying contact (fN > 0) of the last
   /// force evaluation; r_ij = r_j - r_i is the minimum-image branch vector.
@@ -160,8 +180,8 @@ class Simulation {
 
   /// Visits every piece of dynamic state with an archive (io/archive.hpp): positions,
   /// velocities, forces, spins, the stepper's derivatives, the cell and the search with their
-  /// rates and references, the pair list with its history, forces and masses, the virial.
-  /// Loaded into a simulation built from the same particles and policies, a saved state
+  /// rates and references, the pair list with its history, forces and masses, a deforming cell's
+  /// virial. Loaded into a simulation built from the same particles and policies, a saved state
   /// continues the run bit for bit (checkpoints). A law's History is stored as its doubles.
   template <class Ar>
   void visit_state(Ar& ar) {
@@ -205,7 +225,7 @@ class Simulation {
                       flat.size() * sizeof(double));
       }
     }
-    ar("contact_virial", contact_virial_);
+    if constexpr (sums_virial) ar("contact_virial", contact_virial_);
     ar("deepest_ratio", deepest_.ratio);
     ar("deepest_i", deepest_.i);
     ar("deepest_j", deepest_.j);
@@ -270,9 +290,9 @@ class Simulation {
   /// blocks are sized by the threads' measured speeds (disc_split, entry_split), so a thread
   /// on a slower or busier CPU gets less. The trajectory never depends on timing: every
   /// disc's update reads and writes only that disc, each disc's force is gathered from its
-  /// entries in list order, every entry is evaluated in the same lane group, and the virial is
-  /// the sum, in list order, of fixed chunks' sums: the trajectory, the cell's too, is the same
-  /// for any thread count and any split, bit for bit. Put the discs in spatial order
+  /// entries in list order, every entry is evaluated in the same lane group, and a deforming cell's
+  /// virial is the sum, in list order, of fixed chunks' sums: the trajectory, the cell's too, is
+  /// the same for any thread count and any split, bit for bit. Put the discs in spatial order
   /// (protocol::spatial_order) first: a team shares only the discs at the edges of its blocks
   /// then.
   void set_threads(int n) {
@@ -335,10 +355,10 @@ class Simulation {
   /// 1024 ran 1.04-1.07x faster than 256 from N = 45369 to 988036, Gear and frictionless
   /// 1.03-1.11x (2048 alike, 4096 slower; docs/performance.md, "Waves: larger blocks").
   static constexpr std::size_t wave_block = 1024;
-  /// Entries per chunk of the pair list whose virial is summed on its own (a few groups of
-  /// lanes). A team's blocks of the list (entry_split) are whole chunks: every entry is then
-  /// evaluated in the same lane group, or the same scalar tail, as by one thread (with
-  /// AVX-512 a lane's 1/sqrt is not the scalar one), and every chunk's virial is summed whole
+  /// Entries per chunk of the pair list whose virial (a deforming cell's) is summed on its own
+  /// (a few groups of lanes). A team's blocks of the list (entry_split) are whole chunks: every
+  /// entry is then evaluated in the same lane group, or the same scalar tail, as by one thread
+  /// (with AVX-512 a lane's 1/sqrt is not the scalar one), and every chunk's virial is summed whole
   /// by one thread. A chunk is also the finest balance, and the unit a wave's kernel waits on.
   static constexpr std::size_t virial_chunk = 128;
   static_assert(virial_chunk % simd::width == 0);
@@ -675,7 +695,8 @@ class Simulation {
   // both discs (their predict waited for it), and it reads a disc before the next level
   // predicts it again (that waits for this level's correct). Every disc and entry thus goes
   // through the same operations, in the same order, on the same values as in steps_in_team
-  // with one thread, and the chunks' virials and deepest contacts are the last level's:
+  // with one thread, and the deepest contacts are the last level's (a fixed cell's kernel
+  // sums no virial):
   // the trajectory is the same bit for bit. The rebuild test runs on each block as it is
   // predicted; where a level would rebuild the list (or meets a pair with no normal), the
   // round is undone (the state saved at its start) and its steps run one by one.
@@ -769,7 +790,7 @@ class Simulation {
     return !x.undo.load(std::memory_order_relaxed);
   }
   // After a round's levels: the last level's sums (each thread's deepest contact, in list
-  // order of their entries), the virial, the time and the steps.
+  // order of their entries), the time and the steps.
   void finish_round(std::size_t levels, std::size_t team) {
     ++wave_counts_.rounds;
     sums_[0] = ContactSums{waves_[levels - 1].run.deepest};
@@ -1101,7 +1122,8 @@ class Simulation {
     pair_force_.resize(pairs_.size());
     pair_force_.push_back(Vec2::Zero());
     if constexpr (rotating) pair_ft_.assign(pairs_.size() + 1, 0.0);
-    chunk_virial_.resize((pairs_.size() + virial_chunk - 1) / virial_chunk);
+    if constexpr (sums_virial)
+      chunk_virial_.resize((pairs_.size() + virial_chunk - 1) / virial_chunk);
     pair_image_.resize(pairs_.size());
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
       const Vec2& sh = pairs_.shift[k];
@@ -1296,14 +1318,16 @@ class Simulation {
       if (a.coincident) throw_coincident(a.ci, a.cj);
       if (a.deepest.ratio > deepest.ratio) deepest = a.deepest;
     }
-    double xx = 0.0, xy = 0.0, yx = 0.0, yy = 0.0;
-    for (const auto& c : chunk_virial_) {
-      xx += c[0];
-      xy += c[1];
-      yx += c[2];
-      yy += c[3];
+    if constexpr (sums_virial) {
+      double xx = 0.0, xy = 0.0, yx = 0.0, yy = 0.0;
+      for (const auto& c : chunk_virial_) {
+        xx += c[0];
+        xy += c[1];
+        yx += c[2];
+        yy += c[3];
+      }
+      contact_virial_ << xx, xy, yx, yy;
     }
-    contact_virial_ << xx, xy, yx, yy;
     deepest_ = deepest;
   }
 
@@ -1334,10 +1358,10 @@ class Simulation {
   // do not touch gets harmless kinematics and its result is discarded by selects, so no branch
   // depends on the data (one contact at a time, a pair apart ends early instead). Per group,
   // the discs' state is gathered (or, with AVX-512, transposed from records), the pairs'
-  // forces are stored with their entries, and the virial is summed per lane (added in lane
-  // order at the end: the same sums in the same order every run). Nothing is written to the
-  // discs: forces_in_team gathers each disc's entries afterwards (a scatter from the lanes,
-  // where the same disc occurs in several, would chain loads and stores to one address).
+  // forces are stored with their entries, and in a deforming cell the virial is summed per
+  // lane (added in lane order at the end: the same sums in the same order every run). Nothing is
+  // written to the discs: forces_in_team gathers each disc's entries afterwards (a scatter from the
+  // lanes, where the same disc occurs in several, would chain loads and stores to one address).
   static constexpr bool vectorised = VectorisedLaw<Law>;
   using Lanes = std::conditional_t<vectorised, simd::Doubles, double>;
   static constexpr std::size_t lanes = vectorised ? simd::width : 1;
@@ -1718,10 +1742,12 @@ class Simulation {
         return;
       }
     }
-    sums.vxx -= o.fx * o.rx;
-    sums.vxy -= o.fx * o.ry;
-    sums.vyx -= o.fy * o.rx;
-    sums.vyy -= o.fy * o.ry;
+    if constexpr (sums_virial) {
+      sums.vxx -= o.fx * o.rx;
+      sums.vxy -= o.fx * o.ry;
+      sums.vyx -= o.fy * o.rx;
+      sums.vyy -= o.fy * o.ry;
+    }
     sums.undefined += o.undefined;
     simd::store_interleaved(o.fx, o.fy, pf + 2 * k);
     if constexpr (rotating) simd::store(o.ft, pft + k);
@@ -1809,9 +1835,10 @@ class Simulation {
         for (; e + lanes <= c1; e += lanes)
           take_lanes<Lanes, Advance>(w, e, pf, pft, vector_sums, deepest);
       for (; e < c1; ++e) take_lanes<double, Advance>(w, e, pf, pft, tail_sums, deepest);
-      chunk_virial_[c0 / virial_chunk] = {
-          simd::sum(vector_sums.vxx) + tail_sums.vxx, simd::sum(vector_sums.vxy) + tail_sums.vxy,
-          simd::sum(vector_sums.vyx) + tail_sums.vyx, simd::sum(vector_sums.vyy) + tail_sums.vyy};
+      if constexpr (sums_virial)
+        chunk_virial_[c0 / virial_chunk] = {
+            simd::sum(vector_sums.vxx) + tail_sums.vxx, simd::sum(vector_sums.vxy) + tail_sums.vxy,
+            simd::sum(vector_sums.vyx) + tail_sums.vyx, simd::sum(vector_sums.vyy) + tail_sums.vyy};
       if (simd::sum(vector_sums.undefined) + tail_sums.undefined > 0.0) [[unlikely]]
         find_coincident(r, c0, c1);
     }
