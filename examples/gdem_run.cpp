@@ -9,6 +9,7 @@
 
 #include "gdem/core/minimum_image.hpp"
 #include "gdem/protocol/protocol.hpp"
+#include "gdem/protocol/run_directory.hpp"
 #include "gdem/protocol/runner.hpp"
 
 namespace fs = std::filesystem;
@@ -22,7 +23,8 @@ namespace {
       "  runs the protocol's stages and writes DIR/summary.json, one CSV time series per\n"
       "  stage and DIR/state.json (default DIR: out/<protocol name>); DIR/checkpoint.json is\n"
       "  kept up to date (and written on SIGINT / SIGTERM) until the run ends; --resume DIR\n"
-      "  continues from it, with the same results as an uninterrupted run\n"
+      "  continues from it, with the same results as an uninterrupted run; a fresh run first\n"
+      "  removes what an earlier run left in DIR (its summary, states, time series, snapshots)\n"
       "exit status: 0 done, 1 run-time failure, 2 bad input, 3 an equilibrium not reached,\n"
       "  128 + signal: stopped by SIGINT or SIGTERM (resumable)\n",
       why);
@@ -100,11 +102,23 @@ int main(int argc, char** argv) {
   }
   try {
     fs::create_directories(out);
-    if (!resume && fs::exists(protocol::checkpoint_path(out)))
-      std::fprintf(stderr,
-                   "gdem-run: starting afresh in %s: the checkpoint of an unfinished run there "
-                   "is replaced (gdem-run --resume DIR would have continued it)\n",
-                   out.c_str());
+    if (resume) {
+      protocol::remove_temporaries(out);
+    } else {
+      const bool unfinished = fs::exists(protocol::checkpoint_path(out));
+      if (const auto removed = protocol::clear_earlier_run(out); !removed.empty()) {
+        std::string names;
+        for (std::size_t k = 0; k < removed.size() && k < 6; ++k)
+          names += (k ? ", " : "") + removed[k];
+        if (removed.size() > 6) names += ", ...";
+        std::fprintf(
+            stderr,
+            "gdem-run: starting afresh in %s: removed %zu files of an earlier run there "
+            "(%s)%s\n",
+            out.c_str(), removed.size(), names.c_str(),
+            unfinished ? "; it was unfinished: gdem-run --resume DIR would have continued it" : "");
+      }
+    }
     protocol::stop_on_signals();
     bool converged = true;
     if (resume)

@@ -13,6 +13,7 @@
 
 #include "gdem/catalogue.hpp"
 #include "gdem/protocol/protocol.hpp"
+#include "gdem/protocol/run_directory.hpp"
 #include "gdem/protocol/runner.hpp"
 #include "gdem/protocol/state.hpp"
 #include "gdem/protocol/state_file.hpp"
@@ -439,6 +440,59 @@ BOOST_AUTO_TEST_CASE(a_small_protocol_runs_end_to_end) {
   const auto final_state = protocol::read_state(out / "state.json");
   BOOST_TEST(final_state.size() == 100u);
   BOOST_TEST(!final_state.springs.empty());
+  // Everything the run wrote is what a fresh run there would remove, and nothing else is.
+  const auto own = protocol::earlier_run_files(out);
+  for (const auto& e : std::filesystem::directory_iterator(out))
+    BOOST_TEST(own.count(e.path()) == 1u, e.path() << " is not recognised as the run's");
+}
+
+BOOST_AUTO_TEST_CASE(a_fresh_run_removes_what_an_earlier_run_left_by_its_records_alone) {
+  namespace fs = std::filesystem;
+  const auto out = fs::temp_directory_path() / "gdem-earlier-run";
+  fs::remove_all(out);
+  fs::create_directories(out / "snapshots");
+  const auto put = [&](const fs::path& name, const std::string& text = "x") {
+    std::ofstream(out / name) << text;
+  };
+  // The records: a summary of two stages and a save, a checkpoint one stage further on (the
+  // name "../above" is one no run can write: not a file of the directory).
+  put("summary.json", R"({"stages": [{"name": "S0"}, {"name": "S1"}, {"name": "keep",
+      "file": "kept.json"}]})");
+  put("checkpoint.json", R"({"summary": {"stages": [{"name": "S0"}, {"name": "S1"},
+      {"name": "keep", "file": "kept.json"}, {"name": "S2"}, {"name": "x", "file": "../above"}]}})");
+  const std::vector<std::string> theirs = {"0-S0.csv",
+                                           "1-S1.csv",
+                                           "kept.json",
+                                           "3-S2.csv",
+                                           "state.json",
+                                           "last_good_state.json",
+                                           "discs.pvd",
+                                           "snapshots/1-S1-0000000100-discs.vtp",
+                                           "snapshots/3-S2-0000004000-contacts.vtp",
+                                           "state.json.tmp.4242",
+                                           "snapshots/1-S1-0000000200-discs.vtp.tmp.7"};
+  const std::vector<std::string> users = {"notes.txt",          "9-mine.csv", "2-keep.csv",
+                                          "snapshots/mine.vtp", "S1.csv",     "state.json.tmp"};
+  for (const auto& f : theirs) put(f);
+  for (const auto& f : users) put(f);
+  put("../above", "outside");
+  const auto removed = protocol::remove_temporaries(out);
+  BOOST_TEST(removed == 2u);
+  BOOST_TEST(!fs::exists(out / "state.json.tmp.4242"));
+  BOOST_TEST(fs::exists(out / "state.json"));
+  const auto cleared = protocol::clear_earlier_run(out);
+  BOOST_TEST(cleared.size() == theirs.size() - 2 + 2);  // (+ summary.json, checkpoint.json)
+  for (const auto& f : theirs) BOOST_TEST(!fs::exists(out / f), f);
+  for (const auto& f : users) BOOST_TEST(fs::exists(out / f), f);
+  BOOST_TEST(!fs::exists(out / "summary.json"));
+  BOOST_TEST(fs::exists(out / "../above"));
+  // Unreadable records name nothing but the fixed names.
+  put("summary.json", "{not json");
+  put("0-S0.csv");
+  BOOST_TEST(protocol::clear_earlier_run(out) == std::vector<std::string>{"summary.json"});
+  BOOST_TEST(fs::exists(out / "0-S0.csv"));
+  fs::remove(out / "../above");
+  fs::remove_all(out);
 }
 
 namespace {

@@ -443,12 +443,16 @@ class Simulation {
     built_at_ = steps_;
     for (auto& s : p_.s) s = Vec2(wrap_unit(s.x()), wrap_unit(s.y()));
     if constexpr (requires { search_.note_step(steps_); }) search_.note_step(steps_);
-    search_.build(p_.s, p_.radius, cell_.h(), new_pairs_);
-    if constexpr (stores_history) {
+    if constexpr (stores_history) {  // (the old list names the history to carry over)
+      search_.build(p_.s, p_.radius, cell_.h(), new_pairs_);
       carry_over(pairs_, history_, new_pairs_, new_history_);
       std::swap(history_, new_history_);
+      std::swap(pairs_, new_pairs_);
+    } else {
+      gather_.valid = false;  // (the list is rebuilt in place: a search that throws leaves
+                              // no index into it behind)
+      search_.build(p_.s, p_.radius, cell_.h(), pairs_);
     }
-    std::swap(pairs_, new_pairs_);
     pair_mass_.resize(pairs_.size());
     pair_sqrt_mass_.resize(pairs_.size());
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
@@ -1118,7 +1122,9 @@ class Simulation {
     if (gather_.valid) return;
     require_sorted(pairs_, p_.size());
     gather_.build(pairs_, p_.size(), virial_chunk);
-    // (the zero entry after the list's, ForceGather's empty slots: never written)
+    // (the zero entry after the list's, ForceGather's empty slots: never written; reserved
+    // first, so that the push does not double the capacity)
+    pair_force_.reserve(pairs_.size() + 1);
     pair_force_.resize(pairs_.size());
     pair_force_.push_back(Vec2::Zero());
     if constexpr (rotating) pair_ft_.assign(pairs_.size() + 1, 0.0);
@@ -1899,7 +1905,7 @@ class Simulation {
   Search search_;
   ParticleState p_;
   typename Step::template Data<rotating> step_data_{};
-  PairList pairs_, new_pairs_;
+  PairList pairs_, new_pairs_;  // (new_pairs_: where the law keeps a history to carry over)
   [[no_unique_address]] HistoryStore history_{};
   [[no_unique_address]] HistoryStore new_history_{};
   std::vector<DiscRecord> records_;  ///< packed_records: the discs' kinematics, per evaluation

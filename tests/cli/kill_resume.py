@@ -192,6 +192,47 @@ def main():
                 failures.append("a resume ignores the stage's saved state (a nudged velocity "
                                 f"changed nothing; exit {r.returncode})")
 
+    # A fresh run over a finished one, of a protocol whose stages have other names, killed:
+    # nothing of the old run may remain to read as complete (summary.json's final_state) or
+    # be taken up by a sibling (state.json); finished (resumed, with a planted temporary of a
+    # killed write), the directory holds the new run's files and the user's own alone.
+    rerun = os.path.join(a.workdir, "rerun")
+    shutil.copytree(ref, rerun)
+    with open(os.path.join(rerun, "notes.txt"), "w") as f:
+        f.write("the user's own\n")
+    renamed = dict(PROTOCOL, stages=[dict(s, name=f"R{k}") for k, s in enumerate(PROTOCOL["stages"])])
+    protocol2 = os.path.join(a.workdir, "renamed.json")
+    with open(protocol2, "w") as f:
+        json.dump(renamed, f)
+    fresh = os.path.join(a.workdir, "fresh")
+    r = subprocess.run([a.binary, protocol2, "--out", fresh], capture_output=True)
+    if r.returncode != 0:
+        failures.append(f"rerun: the renamed protocol failed ({r.returncode})")
+    proc = start(a.binary, [protocol2, "--out", rerun])
+    try:
+        proc.wait(timeout=0.3 * wall)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+    try:
+        with open(os.path.join(rerun, "summary.json")) as f:
+            stale = "final_state" in json.load(f) and proc.returncode != 0
+    except (OSError, ValueError):
+        stale = False
+    if stale or (proc.returncode != 0 and os.path.exists(os.path.join(rerun, "state.json"))):
+        failures.append("rerun: a killed fresh run left the old run's summary or state")
+    if os.path.exists(os.path.join(rerun, "checkpoint.json")):
+        with open(os.path.join(rerun, "checkpoint.json.tmp.1"), "w") as f:
+            f.write("{half")
+        r = subprocess.run([a.binary, "--resume", rerun], capture_output=True)
+    else:
+        r = subprocess.run([a.binary, protocol2, "--out", rerun], capture_output=True)
+    left = sorted(set(os.listdir(rerun)) - set(os.listdir(fresh)))
+    print(f"a fresh run over a finished one, killed and resumed: exit {r.returncode}, "
+          f"files beside the new run's: {left}")
+    if r.returncode != 0 or left != ["notes.txt"] or same_results(fresh, rerun):
+        failures.append(f"rerun: exit {r.returncode}, files beside the new run's {left}")
+
     print(f"{kill_points} kill points in {a.kills} runs")
     if kill_points < a.kills // 2:
         failures.append(f"only {kill_points} kills landed in {a.kills} runs")

@@ -34,9 +34,16 @@
 namespace gdem::protocol {
 
 /// The first state of a protocol: the saved state it names, or none (a lattice stage makes it).
+/// A state file that cannot be read is named by the protocol's key that gave it.
 inline State initial_state(const Protocol& p) {
-  if (p.particles.from) return read_state(*p.particles.from);
-  return {};
+  if (!p.particles.from) return {};
+  try {
+    return read_state(*p.particles.from);
+  } catch (const io::InputError& e) {
+    if (p.particles.after.empty()) throw io::InputError("$.particles.from", e.what());
+    throw io::InputError("$.particles.after",
+                         "the run \"" + p.particles.after + "\" has no final state: " + e.what());
+  }
 }
 
 /// The time step of a protocol's stages on a state of discs: dt_factor sqrt(m_min / kN).

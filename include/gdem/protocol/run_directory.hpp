@@ -1,0 +1,116 @@
+// A run's directory (`gdem-run --out DIR`): the files a run leaves there, found from the
+// records it keeps there, so that a fresh run first removes an earlier run's results (an old
+// summary.json would read as a complete run, an old state.json would start a protocol that
+// names the run with `after`, old time series would sit beside the new ones), and the
+// temporaries that a killed run's atomic writes left behind.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "gdem/protocol/checkpoint.hpp"
+
+namespace gdem::protocol {
+
+namespace detail {
+// A file name a record may give: one plain component of the directory, nothing above it.
+inline bool own_file_name(const std::string& name) {
+  return !name.empty() && name != "." && name != ".." &&
+         std::filesystem::path(name).filename().string() == name;
+}
+// A JSON file as a value, or null where it is missing or not JSON (a record that cannot be
+// read names nothing).
+inline nlohmann::json record(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return nullptr;
+  auto j = nlohmann::json::parse(in, nullptr, false);
+  return j.is_discarded() ? nlohmann::json(nullptr) : j;
+}
+// The temporary of an atomic write (io::write_atomically: FILE.tmp.PID).
+inline bool temporary(const std::string& name) {
+  static const std::regex pattern(R"(.+\.tmp\.[0-9]+)");
+  return std::regex_match(name, pattern);
+}
+}  // namespace detail
+
+/// The files in `out` that a run wrote there, as its records name them:
+/// - summary.json, state.json, last_good_state.json, checkpoint.json, discs.pvd, contacts.pvd;
+/// - each stage's time series `<k>-<name>.csv`, or a save stage's file, from the stages in
+///   summary.json and in the checkpoint's summary;
+/// - the VTK snapshots in snapshots/ (`<k>-<stage>-<step>-discs.vtp`, `...-contacts.vtp`);
+/// - the temporaries of writes that a kill interrupted (`FILE.tmp.PID`, here and in snapshots/).
+inline std::set<std::filesystem::path> earlier_run_files(const std::filesystem::path& out) {
+  namespace fs = std::filesystem;
+  std::set<fs::path> files;
+  for (const char* name : {"summary.json", "state.json", "last_good_state.json", "checkpoint.json",
+                           "discs.pvd", "contacts.pvd"})
+    files.insert(out / name);
+  const auto stages_of = [&](const nlohmann::json& summary) {
+    if (!summary.is_object() || !summary.contains("stages") || !summary["stages"].is_array())
+      return;
+    const auto& stages = summary["stages"];
+    for (std::size_t k = 0; k < stages.size(); ++k) {
+      if (!stages[k].is_object()) continue;
+      // (a save stage writes its file, any other stage its time series)
+      const auto file = stages[k].value("file", nlohmann::json());
+      const auto name = stages[k].value("name", nlohmann::json());
+      std::string own;
+      if (file.is_string())
+        own = file.get<std::string>();
+      else if (name.is_string())
+        own = std::to_string(k) + "-" + name.get<std::string>() + ".csv";
+      if (detail::own_file_name(own)) files.insert(out / own);
+    }
+  };
+  stages_of(detail::record(out / "summary.json"));
+  if (const auto ck = detail::record(checkpoint_path(out));
+      ck.is_object() && ck.contains("summary"))
+    stages_of(ck["summary"]);
+  static const std::regex snapshot(R"([0-9]+-.+-[0-9]{10}-(discs|contacts)\.vtp)");
+  std::error_code ec;
+  for (const fs::path& dir : {out, out / "snapshots"}) {
+    if (!fs::is_directory(dir, ec)) continue;
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+      const std::string name = e.path().filename().string();
+      if (!e.is_regular_file(ec)) continue;
+      if (detail::temporary(name) || (dir != out && std::regex_match(name, snapshot)))
+        files.insert(e.path());
+    }
+  }
+  return files;
+}
+
+/// Removes what an earlier run left in `out` (earlier_run_files), and snapshots/ if that
+/// leaves it empty; returns the names removed, relative to `out`.
+inline std::vector<std::string> clear_earlier_run(const std::filesystem::path& out) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> removed;
+  for (const auto& f : earlier_run_files(out))
+    if (fs::is_regular_file(f) && fs::remove(f))
+      removed.push_back(f.lexically_relative(out).string());
+  std::error_code ec;
+  if (fs::is_directory(out / "snapshots", ec) && fs::is_empty(out / "snapshots", ec))
+    fs::remove(out / "snapshots", ec);
+  return removed;
+}
+
+/// Removes the temporaries a killed run left in `out` (a resumed run keeps everything else);
+/// returns how many.
+inline std::size_t remove_temporaries(const std::filesystem::path& out) {
+  namespace fs = std::filesystem;
+  std::size_t n = 0;
+  std::error_code ec;
+  for (const auto& f : earlier_run_files(out))
+    if (detail::temporary(f.filename().string()) && fs::remove(f, ec)) ++n;
+  return n;
+}
+
+}  // namespace gdem::protocol
