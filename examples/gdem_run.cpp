@@ -74,7 +74,13 @@ int main(int argc, char** argv) {
       checkpoint = protocol::read_checkpoint(out);
       const auto& base = checkpoint["base_dir"];
       if (!base.is_string()) throw io::InputError("$.base_dir", "must be a string");
-      p = protocol::parse_protocol(checkpoint["protocol"], base.get<std::string>(), out);
+      try {
+        p = protocol::parse_protocol(checkpoint["protocol"], base.get<std::string>(), out);
+      } catch (const io::InputError& e) {  // (named where it is in the checkpoint)
+        const std::string what = e.what(), at = e.path();
+        if (at.empty() || at[0] != '$') throw;
+        throw io::InputError("$.protocol" + at.substr(1), what.substr(at.size() + 2));
+      }
     } else {
       const auto doc = io::read_json_file(protocol_file.string(), "protocol file");
       p = protocol::parse_protocol(doc, fs::absolute(protocol_file).parent_path(), out);

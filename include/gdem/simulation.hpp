@@ -1897,7 +1897,7 @@ class Simulation {
     std::ostringstream m;
     m << "discs " << i << " and " << j
       << " have the same position: the contact normal is undefined";
-    throw std::runtime_error(m.str());
+    throw BlowUp(m.str());  // (a state no longer sound: the runner keeps its last good one)
   }
 
   Law law_;

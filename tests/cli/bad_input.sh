@@ -38,4 +38,9 @@ if [ -e "$work/out-directory" ]; then echo "FAIL directory: the output directory
 mkdir -p "$work/typed"
 printf '{"format": 1, "version": "1"}\n' > "$work/typed/checkpoint.json"
 check_run typed_checkpoint 'not a gdem checkpoint' --resume "$work/typed"
+# A checkpoint whose protocol is refused: named where it is in the checkpoint.
+mkdir -p "$work/embedded"
+printf '{"format": "gdem-checkpoint", "version": 1, "base_dir": "%s", "stage": 1, "summary": {}, "state": {},
+  "protocol": {%s, "stages": [{"type": "lattice"}, {"type": "compress", "mu": -1}]}}\n' "$work" "$ok" > "$work/embedded/checkpoint.json"
+check_run embedded_protocol '$.protocol.stages[1].mu: must be >= 0, got -1' --resume "$work/embedded"
 exit $fail

@@ -29,7 +29,8 @@ inline void note_signal(int sig) {
 }  // namespace detail
 
 /// Makes SIGINT and SIGTERM ask the run to stop: the runner writes a checkpoint at its next
-/// safe point (within a few hundred steps) and throws Interrupted.
+/// safe point (within a few hundred steps; in a compression, within its check_every) and throws
+/// Interrupted.
 inline void stop_on_signals() {
   std::signal(SIGINT, detail::note_signal);
   std::signal(SIGTERM, detail::note_signal);

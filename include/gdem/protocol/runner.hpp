@@ -426,7 +426,10 @@ class Runner {
         if (path.size() != p.size())
           throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.path",
                                "must hold one value per disc");
-        std::istringstream(loop_value<std::string>(*loop, "rng")) >> rng;
+        std::istringstream rng_state(loop_value<std::string>(*loop, "rng"));
+        if (!(rng_state >> rng))
+          throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.rng",
+                               "is not the state of the shaker's random generator");
         redraws = loop_value<std::size_t>(*loop, "redraws");
         done = loop_value<double>(*loop, "done");
       } else {
