@@ -48,8 +48,10 @@ Options parse(int argc, char** argv) {
     const char* v = argv[++k];
     char* end = nullptr;
     const double x = std::strtod(v, &end);
-    if (end == v || *end != '\0') usage(("not a number: " + std::string(a) + " " + v).c_str());
-    if (a == "--side" && x >= 4)
+    if (end == v || *end != '\0' || !std::isfinite(x))
+      usage(("not a finite number: " + std::string(a) + " " + v).c_str());
+    const bool whole = x == std::floor(x);
+    if (a == "--side" && x >= 4 && x <= 10000 && whole)
       o.side = std::size_t(x);
     else if (a == "--mu" && x >= 0)
       o.mu = x;
@@ -59,13 +61,19 @@ Options parse(int argc, char** argv) {
       o.zeta = x;
     else if (a == "--dt-factor" && x > 0)
       o.dt_factor = x;
-    else if (a == "--seed" && x >= 0)
+    else if (a == "--seed" && x >= 0 && x <= 9007199254740992.0 && whole)
       o.seed = std::uint64_t(x);
     else if (a == "--cell-damping" && x >= 0)
       o.cell_damping = x;
     else
       usage(("unknown option or bad value: " + std::string(a) + " " + v).c_str());
   }
+  // (the refusal bound of the protocol runner: past it a dense packing's stiffest modes grow)
+  if (const double bound = gdem::integrate::max_dt_factor<gdem::integrate::Gear3>(o.zeta);
+      o.dt_factor > bound)
+    usage(("--dt-factor " + std::to_string(o.dt_factor) + " is past Gear's stability bound " +
+           std::to_string(bound) + " at --zeta " + std::to_string(o.zeta))
+              .c_str());
   return o;
 }
 

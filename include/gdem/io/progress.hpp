@@ -11,7 +11,8 @@ namespace gdem::io {
 
 /// Prints "stage  42.0 %  p/sigma0 = 0.998  1.2e+05 steps/s  ETA 31 s" on stderr, at most
 /// every 0.5 s on a terminal (rewriting one line with '\r') and every 10 s otherwise (one
-/// line each, for log files). `finish()` ends the line.
+/// line each, for log files). `finish()` ends the line. Steps/s and the ETA count from the
+/// first update it is shown (a resumed stage's steps before its checkpoint are not this run's).
 class Progress {
  public:
   explicit Progress(std::string stage)
@@ -23,10 +24,16 @@ class Progress {
   /// `done` in [0, 1], or negative when the end is not known in advance (an equilibrium).
   void update(double done, std::size_t steps, const std::string& measure) {
     const auto now = clock::now();
+    if (!origin_) {
+      origin_ = true;
+      start_ = now;
+      steps0_ = steps;
+      done0_ = done;
+    }
     if (now - last_ < std::chrono::milliseconds(tty_ ? 500 : 10000)) return;
     last_ = now;
     const double wall = std::chrono::duration<double>(now - start_).count();
-    const double rate = wall > 0.0 ? double(steps) / wall : 0.0;
+    const double rate = wall > 0.0 && steps > steps0_ ? double(steps - steps0_) / wall : 0.0;
     std::string line = stage_;
     char buf[160];
     if (done >= 0.0) {
@@ -39,12 +46,12 @@ class Progress {
     line += "  " + measure;
     std::snprintf(buf, sizeof buf, "  %.3g steps/s", rate);
     line += buf;
-    if (done > 0.0 && done < 1.0) {
-      std::snprintf(buf, sizeof buf, "  ETA %.0f s", wall * (1.0 - done) / done);
+    if (done > done0_ && done < 1.0 && done0_ >= 0.0) {
+      std::snprintf(buf, sizeof buf, "  ETA %.0f s", wall * (1.0 - done) / (done - done0_));
       line += buf;
     }
     if (tty_)
-      std::fprintf(stderr, "\r%-110s", line.c_str());
+      std::fprintf(stderr, "\r%s\033[K", line.c_str());  // (the rest of the line erased)
     else
       std::fprintf(stderr, "%s\n", line.c_str());
     printed_ = true;
@@ -61,6 +68,9 @@ class Progress {
   bool tty_;
   bool printed_ = false;
   clock::time_point start_, last_;
+  bool origin_ = false;  // (whether start_, steps0_ and done0_ are the first update's)
+  std::size_t steps0_ = 0;
+  double done0_ = 0.0;
 };
 
 }  // namespace gdem::io

@@ -454,7 +454,9 @@ class Runner {
           sim.restart();
           ++redraws;
         }
-        if (sim.steps() % p_.record_every_steps < 100) ts.add(row(sim, 0.0, area, p_.model.sigma0));
+        // (a row where these 100 steps passed a multiple of record_every_steps)
+        if (sim.steps() / p_.record_every_steps != (sim.steps() - 100) / p_.record_every_steps)
+          ts.add(row(sim, 0.0, area, p_.model.sigma0));
         char m[96];
         std::snprintf(m, sizeof m, "min distance %.1f of %g diameters", done * k.diameters,
                       k.diameters);
