@@ -19,6 +19,8 @@ check negative_mu "{$ok, \"stages\": [{\"type\": \"lattice\"}, {\"type\": \"comp
 check unknown_key "{$ok, \"stages\": [{\"type\": \"lattice\", \"eo\": 1}]}" '$.stages[0].eo: unknown key'
 check bad_kappa "{$ok, \"model\": {\"kappa\": -1}, \"stages\": [{\"type\": \"lattice\"}]}" '$.model.kappa: must be > 0, got -1'
 check not_json "{$ok, \"stages\": [" 'not valid JSON'
+check twice "{$ok, \"stages\": [{\"type\": \"lattice\"}, {\"type\": \"compress\", \"mu\": -1, \"mu\": 0.5}]}" '$.stages[1].mu: the key is given twice'
+check twice_nested "{$ok, \"model\": {\"kappa\": 1e4}, \"stages\": [[1, {\"a\": 1}], {\"b\": [2, {\"c\": 3, \"c\": 4}]}]}" '$.stages[1].b[1].c: the key is given twice'
 check missing_state '{"particles": {"from": "nowhere.json"}, "stages": [{"type": "compress"}]}' '$.particles.from: '"$work"'/nowhere.json: cannot open the state file'
 check missing_sibling '{"particles": {"after": "no-such-run"}, "stages": [{"type": "compress"}]}' '$.particles.after: the run "no-such-run" has no final state: '
 check radius "{\"particles\": {\"count\": 16, \"diameter_min\": 0}, \"stages\": [{\"type\": \"lattice\"}]}" '$.particles.diameter_min: must be > 0, got 0'

@@ -145,11 +145,64 @@ inline std::ifstream open_input(const std::string& path, const std::string& what
   return in;
 }
 
-/// Parses a JSON file; a missing, unreadable or malformed file is an InputError naming it.
+/// Parses a JSON file; a missing, unreadable or malformed file is an InputError naming it, and
+/// so is an object with a key twice (JSON leaves it open; read last-wins, the first value
+/// would be ignored without a word), naming the key's path.
 inline nlohmann::json read_json_file(const std::string& path, const std::string& what) {
   std::ifstream in = open_input(path, what);
+  // (the path to where the parser is: per open object its keys so far and its present key,
+  // per open array its present index)
+  struct Level {
+    bool object;
+    std::set<std::string> keys;
+    std::string key;
+    std::size_t index = 0;
+  };
+  std::vector<Level> at;
+  const auto where = [&](std::size_t levels) {
+    std::string s = "$";
+    for (std::size_t k = 0; k < levels; ++k) {
+      if (at[k].object) {
+        s += '.';
+        s += at[k].key;
+      } else {
+        s += '[';
+        s += std::to_string(at[k].index);
+        s += ']';
+      }
+    }
+    return s;
+  };
+  const auto element_done = [&] {
+    if (!at.empty() && !at.back().object) ++at.back().index;
+  };
+  using Event = nlohmann::json::parse_event_t;
+  const nlohmann::json::parser_callback_t check = [&](int, Event event, nlohmann::json& value) {
+    switch (event) {
+      case Event::object_start:
+      case Event::array_start:
+        at.push_back({event == Event::object_start, {}, {}, 0});
+        break;
+      case Event::key:
+        at.back().key = value.get<std::string>();
+        if (!at.back().keys.insert(at.back().key).second)
+          throw InputError(path, where(at.size()) + ": the key is given twice");
+        break;
+      case Event::object_end:
+      case Event::array_end:
+        at.pop_back();
+        element_done();
+        break;
+      case Event::value:
+        element_done();
+        break;
+    }
+    return true;
+  };
   try {
-    return nlohmann::json::parse(in);
+    return nlohmann::json::parse(in, check);
+  } catch (const InputError&) {
+    throw;
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path, std::string("not valid JSON: ") + e.what());
   } catch (const std::exception& e) {  // (a read error of the stream)
