@@ -112,7 +112,9 @@ int main(int argc, char** argv) {
       protocol::remove_temporaries(out);
     } else {
       const bool unfinished = fs::exists(protocol::checkpoint_path(out));
-      if (const auto removed = protocol::clear_earlier_run(out); !removed.empty()) {
+      // (the state this run starts from stays, wherever it lies)
+      const fs::path keep = p.particles.from ? *p.particles.from : fs::path();
+      if (const auto removed = protocol::clear_earlier_run(out, keep); !removed.empty()) {
         std::string names;
         for (std::size_t k = 0; k < removed.size() && k < 6; ++k)
           names += (k ? ", " : "") + removed[k];

@@ -480,8 +480,11 @@ BOOST_AUTO_TEST_CASE(a_fresh_run_removes_what_an_earlier_run_left_by_its_records
   BOOST_TEST(removed == 2u);
   BOOST_TEST(!fs::exists(out / "state.json.tmp.4242"));
   BOOST_TEST(fs::exists(out / "state.json"));
-  const auto cleared = protocol::clear_earlier_run(out);
-  BOOST_TEST(cleared.size() == theirs.size() - 2 + 2);  // (+ summary.json, checkpoint.json)
+  // (a new run that starts from the old one's state.json keeps it)
+  const auto cleared = protocol::clear_earlier_run(out, out / "state.json");
+  BOOST_TEST(cleared.size() == theirs.size() - 3 + 2);  // (+ summary.json, checkpoint.json)
+  BOOST_TEST(fs::exists(out / "state.json"));
+  fs::remove(out / "state.json");
   for (const auto& f : theirs) BOOST_TEST(!fs::exists(out / f), f);
   for (const auto& f : users) BOOST_TEST(fs::exists(out / f), f);
   BOOST_TEST(!fs::exists(out / "summary.json"));

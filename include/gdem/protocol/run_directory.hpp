@@ -88,15 +88,17 @@ inline std::set<std::filesystem::path> earlier_run_files(const std::filesystem::
   return files;
 }
 
-/// Removes what an earlier run left in `out` (earlier_run_files), and snapshots/ if that
-/// leaves it empty; returns the names removed, relative to `out`.
-inline std::vector<std::string> clear_earlier_run(const std::filesystem::path& out) {
+/// Removes what an earlier run left in `out` (earlier_run_files), but `keep` (the state the
+/// new run starts from, if it lies there), and snapshots/ if that leaves it empty; returns the
+/// names removed, relative to `out`.
+inline std::vector<std::string> clear_earlier_run(const std::filesystem::path& out,
+                                                  const std::filesystem::path& keep = {}) {
   namespace fs = std::filesystem;
+  std::error_code ec;
   std::vector<std::string> removed;
   for (const auto& f : earlier_run_files(out))
-    if (fs::is_regular_file(f) && fs::remove(f))
+    if (fs::is_regular_file(f) && !(!keep.empty() && fs::equivalent(f, keep, ec)) && fs::remove(f))
       removed.push_back(f.lexically_relative(out).string());
-  std::error_code ec;
   if (fs::is_directory(out / "snapshots", ec) && fs::is_empty(out / "snapshots", ec))
     fs::remove(out / "snapshots", ec);
   return removed;
