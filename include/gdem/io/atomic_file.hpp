@@ -11,10 +11,21 @@
 
 namespace gdem::io {
 
-/// Writes `content` to a temporary file beside `path`, flushes it to disk, then renames it
-/// over `path` (rename is atomic on POSIX file systems).
+/// The temporary a write of `path` goes through: PATH.tmp.PID.
+inline std::string temporary_of(const std::filesystem::path& path) {
+  return path.string() + ".tmp." + std::to_string(::getpid());
+}
+/// Whether a file name is such a temporary (one a killed write left, whatever its process).
+inline bool is_temporary(const std::string& name) {
+  const auto at = name.rfind(".tmp.");
+  return at != std::string::npos && at > 0 && at + 5 < name.size() &&
+         name.find_first_not_of("0123456789", at + 5) == std::string::npos;
+}
+
+/// Writes `content` to a temporary file beside `path` (temporary_of), flushes it to disk, then
+/// renames it over `path` (rename is atomic on POSIX file systems).
 inline void write_atomically(const std::filesystem::path& path, const std::string& content) {
-  const auto tmp = path.string() + ".tmp." + std::to_string(::getpid());
+  const auto tmp = temporary_of(path);
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error("cannot write " + tmp);

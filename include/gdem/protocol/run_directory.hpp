@@ -7,7 +7,6 @@
 
 #include <cstddef>
 #include <filesystem>
-#include <fstream>
 #include <regex>
 #include <set>
 #include <string>
@@ -16,6 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "gdem/io/atomic_file.hpp"
+#include "gdem/io/json_reader.hpp"
 #include "gdem/protocol/checkpoint.hpp"
 
 namespace gdem::protocol {
@@ -26,18 +27,27 @@ inline bool own_file_name(const std::string& name) {
   return !name.empty() && name != "." && name != ".." &&
          std::filesystem::path(name).filename().string() == name;
 }
-// A JSON file as a value, or null where it is missing or not JSON (a record that cannot be
-// read names nothing).
+// A record as JSON, or null where it is missing or cannot be read (it names nothing then).
 inline nlohmann::json record(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return nullptr;
-  auto j = nlohmann::json::parse(in, nullptr, false);
-  return j.is_discarded() ? nlohmann::json(nullptr) : j;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) return nullptr;
+  try {
+    return io::read_json_file(file.string(), "record");
+  } catch (const io::InputError&) {
+    return nullptr;
+  }
 }
-// The temporary of an atomic write (io::write_atomically: FILE.tmp.PID).
-inline bool temporary(const std::string& name) {
-  static const std::regex pattern(R"(.+\.tmp\.[0-9]+)");
-  return std::regex_match(name, pattern);
+// The files of `out` and of out/snapshots that `keep(dir_is_out, name)` names.
+template <class Keep>
+void scan(const std::filesystem::path& out, std::set<std::filesystem::path>& files, Keep keep) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (const fs::path& dir : {out, out / "snapshots"}) {
+    if (!fs::is_directory(dir, ec)) continue;
+    for (const auto& e : fs::directory_iterator(dir, ec))
+      if (e.is_regular_file(ec) && keep(dir == out, e.path().filename().string()))
+        files.insert(e.path());
+  }
 }
 }  // namespace detail
 
@@ -46,7 +56,8 @@ inline bool temporary(const std::string& name) {
 /// - each stage's time series `<k>-<name>.csv`, or a save stage's file, from the stages in
 ///   summary.json and in the checkpoint's summary;
 /// - the VTK snapshots in snapshots/ (`<k>-<stage>-<step>-discs.vtp`, `...-contacts.vtp`);
-/// - the temporaries of writes that a kill interrupted (`FILE.tmp.PID`, here and in snapshots/).
+/// - the temporaries of writes that a kill interrupted (io::is_temporary, here and in
+///   snapshots/).
 inline std::set<std::filesystem::path> earlier_run_files(const std::filesystem::path& out) {
   namespace fs = std::filesystem;
   std::set<fs::path> files;
@@ -75,16 +86,9 @@ inline std::set<std::filesystem::path> earlier_run_files(const std::filesystem::
       ck.is_object() && ck.contains("summary"))
     stages_of(ck["summary"]);
   static const std::regex snapshot(R"([0-9]+-.+-[0-9]{10}-(discs|contacts)\.vtp)");
-  std::error_code ec;
-  for (const fs::path& dir : {out, out / "snapshots"}) {
-    if (!fs::is_directory(dir, ec)) continue;
-    for (const auto& e : fs::directory_iterator(dir, ec)) {
-      const std::string name = e.path().filename().string();
-      if (!e.is_regular_file(ec)) continue;
-      if (detail::temporary(name) || (dir != out && std::regex_match(name, snapshot)))
-        files.insert(e.path());
-    }
-  }
+  detail::scan(out, files, [](bool top, const std::string& name) {
+    return io::is_temporary(name) || (!top && std::regex_match(name, snapshot));
+  });
   return files;
 }
 
@@ -107,11 +111,13 @@ inline std::vector<std::string> clear_earlier_run(const std::filesystem::path& o
 /// Removes the temporaries a killed run left in `out` (a resumed run keeps everything else);
 /// returns how many.
 inline std::size_t remove_temporaries(const std::filesystem::path& out) {
-  namespace fs = std::filesystem;
+  std::set<std::filesystem::path> temporaries;
+  detail::scan(out, temporaries,
+               [](bool, const std::string& name) { return io::is_temporary(name); });
   std::size_t n = 0;
   std::error_code ec;
-  for (const auto& f : earlier_run_files(out))
-    if (detail::temporary(f.filename().string()) && fs::remove(f, ec)) ++n;
+  for (const auto& f : temporaries)
+    if (std::filesystem::remove(f, ec)) ++n;
   return n;
 }
 
