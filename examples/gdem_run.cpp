@@ -6,6 +6,7 @@
 #include <exception>
 #include <filesystem>
 #include <string>
+#include <system_error>
 
 #include "gdem/core/minimum_image.hpp"
 #include "gdem/protocol/protocol.hpp"
@@ -15,6 +16,16 @@
 namespace fs = std::filesystem;
 
 namespace {
+// Bad input (exit 2), named where it is: a JSON path in `file`, or a file itself (a path
+// that does not start with '$', which the message already begins with).
+int bad_input(const fs::path& file, const gdem::io::InputError& e) {
+  if (e.path().empty() || e.path()[0] != '$')
+    std::fprintf(stderr, "gdem-run: error: %s\n", e.what());
+  else
+    std::fprintf(stderr, "gdem-run: error in %s: %s\n", file.c_str(), e.what());
+  return 2;
+}
+
 [[noreturn]] void usage(const char* why) {
   std::fprintf(
       stderr,
@@ -103,11 +114,19 @@ int main(int argc, char** argv) {
                                              io::JsonObject::num(dt) + ")");
     }
   } catch (const io::InputError& e) {
-    std::fprintf(stderr, "gdem-run: error in %s: %s\n", protocol_file.c_str(), e.what());
-    return 2;
+    return bad_input(protocol_file, e);
+  }
+  {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec || !fs::is_directory(out)) {
+      std::fprintf(stderr, "gdem-run: error: cannot make the results directory %s: %s\n",
+                   out.c_str(),
+                   (ec ? ec : std::make_error_code(std::errc::not_a_directory)).message().c_str());
+      return 2;
+    }
   }
   try {
-    fs::create_directories(out);
     if (resume) {
       protocol::remove_temporaries(out);
     } else {
@@ -143,8 +162,7 @@ int main(int argc, char** argv) {
                  e.what(), e.signal(), protocol::checkpoint_path(out).c_str(), out.c_str());
     return 128 + e.signal();
   } catch (const io::InputError& e) {
-    std::fprintf(stderr, "gdem-run: error in %s: %s\n", protocol_file.c_str(), e.what());
-    return 2;
+    return bad_input(protocol_file, e);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "gdem-run: error: %s\n", e.what());
     return 1;

@@ -45,4 +45,12 @@ mkdir -p "$work/embedded"
 printf '{"format": "gdem-checkpoint", "version": 1, "base_dir": "%s", "stage": 1, "summary": {}, "state": {},
   "protocol": {%s, "stages": [{"type": "lattice"}, {"type": "compress", "mu": -1}]}}\n' "$work" "$ok" > "$work/embedded/checkpoint.json"
 check_run embedded_protocol '$.protocol.stages[1].mu: must be >= 0, got -1' --resume "$work/embedded"
+# A resume from a directory whose summary is not JSON (and no checkpoint): named by its file.
+mkdir -p "$work/corrupt"
+printf '{"stages": [\n' > "$work/corrupt/summary.json"
+check_run corrupt_summary "gdem-run: error: $work/corrupt/summary.json: not valid JSON" --resume "$work/corrupt"
+# A results directory that cannot be made: under a file.
+printf '{%s, "stages": [{"type": "lattice"}]}\n' "$ok" > "$work/good.json"
+: > "$work/a-file"
+check_run out_under_file "cannot make the results directory $work/a-file/out: Not a directory" "$work/good.json" --out "$work/a-file/out"
 exit $fail
