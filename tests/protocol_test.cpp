@@ -9,6 +9,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "gdem/catalogue.hpp"
@@ -540,6 +541,32 @@ BOOST_AUTO_TEST_CASE(a_shear_stopped_within_a_row_resumes_bit_for_bit) {
   BOOST_TEST(steps == 500u);                                // one chunk in
   BOOST_TEST(loop.at("row_left").get<std::size_t>() > 0u);  // and within the first row
   BOOST_TEST(!std::filesystem::exists(dir / "stopped/0-shear.csv"));
+  // A doctored checkpoint is refused, naming what is wrong: a row longer than a row (the
+  // stage would run on for it), rows that are not the time series' numbers (they would be
+  // copied into the CSV).
+  const auto refused = [&](const char* pointer, const json& value) {
+    json bad = ck;
+    bad[json::json_pointer(pointer)] = value;
+    try {
+      protocol::run_protocol(p, {}, dir / "stopped", converged, source, &bad);
+    } catch (const io::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  const std::string long_row = refused("/stage_state/loop/row_left", 1e15);
+  BOOST_TEST(
+      long_row.find("$.stage_state.loop.row_left: must be at most a row's") != std::string::npos,
+      long_row);
+  const std::string text = refused("/stage_state/series/csv", "0,1,2\n");
+  BOOST_TEST(text.find("$.stage_state.series: not a time series: row 1 of \"csv\" has 3 values") !=
+                 std::string::npos,
+             text);
+  std::string row = ck.at("stage_state").at("series").at("csv").get<std::string>();
+  BOOST_REQUIRE(row.find(',') != std::string::npos);
+  row.replace(row.find(','), 1, ",=cmd|x,");  // (a field that is not a number)
+  const std::string injected = refused("/stage_state/series/csv", row);
+  BOOST_TEST(injected.find("has '=cmd|x' where a number belongs") != std::string::npos, injected);
   protocol::run_protocol(p, {}, dir / "stopped", converged, source, &ck);
   BOOST_TEST(!std::filesystem::exists(dir / "stopped/checkpoint.json"));
   // rows at strains 0, 0.0015 and 0.003, each once (the last is also the final state)
@@ -556,6 +583,61 @@ BOOST_AUTO_TEST_CASE(a_shear_stopped_within_a_row_resumes_bit_for_bit) {
     BOOST_TEST(whole.size() > 100u, f);
     BOOST_TEST((whole == file_text(dir / "stopped" / f)), f);
   }
+}
+
+BOOST_AUTO_TEST_CASE(a_doctored_checkpoint_inside_a_shake_or_a_compression_is_refused) {
+  // Stopped by a signal inside the stage (a pending signal stops a run after its lattice, and
+  // the resumed run at the stage's first safe point), the checkpoint's loop state doctored:
+  // a negative distance travelled, a compression's count of passed checks at the rule's hold.
+  const auto dir = std::filesystem::temp_directory_path() / "gdem-doctored";
+  std::filesystem::remove_all(dir);
+  const auto inside = [&](const std::string& stage, const char* name) {
+    const auto doc = json::parse(R"({"particles": {"count": 64, "seed": 5},
+        "checkpoint_every_seconds": 1e9, "stages": [{"type": "lattice"}, )" +
+                                 stage + "]}");
+    const json source = {{"protocol", doc}, {"base_dir", "."}};
+    const auto p = protocol::parse_protocol(doc, ".");
+    const auto out = dir / name;
+    std::filesystem::create_directories(out);
+    bool converged = true;
+    json ck;
+    for (int stop = 0; stop < 2; ++stop) {
+      protocol::detail::pending_signal() = SIGTERM;
+      try {
+        protocol::run_protocol(p, stop ? protocol::State{} : protocol::initial_state(p), out,
+                               converged, source, stop ? &ck : nullptr);
+        BOOST_ERROR("the run did not stop");
+      } catch (const protocol::Interrupted&) {
+      }
+      protocol::detail::pending_signal() = 0;
+      ck = protocol::read_checkpoint(out);
+    }
+    BOOST_TEST(ck.at("stage").get<int>() == 1);
+    return std::tuple{p, source, out, ck};
+  };
+  const auto refused = [](const auto& run, const char* pointer, const json& value) {
+    auto [p, source, out, ck] = run;
+    ck[json::json_pointer(pointer)] = value;
+    bool converged = true;
+    try {
+      protocol::run_protocol(p, {}, out, converged, source, &ck);
+    } catch (const io::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  const auto shake = inside(R"({"type": "shake", "diameters": 1})", "shake");
+  BOOST_TEST(std::get<3>(shake).at("stage_state").at("loop").at("path").size() == 64u);
+  const std::string path = refused(shake, "/stage_state/loop/path/3", -1.0);
+  BOOST_TEST(path.find("$.stage_state.loop.path: must hold one finite distance >= 0 per disc") !=
+                 std::string::npos,
+             path);
+  const auto compress = inside(R"({"type": "compress", "equilibrium": {"hold": 3}})", "compress");
+  const std::string passed = refused(compress, "/stage_state/loop/passed", 3);
+  BOOST_TEST(passed.find("$.stage_state.loop: last_row must be at most steps, and passed below "
+                         "the rule's hold (3)") != std::string::npos,
+             passed);
+  std::filesystem::remove_all(dir);
 }
 
 namespace {

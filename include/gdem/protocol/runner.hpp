@@ -423,15 +423,19 @@ class Runner {
       double done = 0.0;
       if (const auto loop = resume_into(sim, ts)) {
         path = loop_value<std::vector<double>>(*loop, "path");
-        if (path.size() != p.size())
+        if (path.size() != p.size() ||
+            !std::all_of(path.begin(), path.end(), [](double x) { return x >= 0.0 && x < 1e300; }))
           throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.path",
-                               "must hold one value per disc");
+                               "must hold one finite distance >= 0 per disc");
         std::istringstream rng_state(loop_value<std::string>(*loop, "rng"));
         if (!(rng_state >> rng))
           throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.rng",
                                "is not the state of the shaker's random generator");
         redraws = loop_value<std::size_t>(*loop, "redraws");
         done = loop_value<double>(*loop, "done");
+        if (!std::isfinite(done))  // (a NaN would end the stage at once)
+          throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.done",
+                               "must be finite");
       } else {
         prep::random_velocities(p, target, rng);
         sim.restart();
@@ -495,6 +499,12 @@ class Runner {
         last_row = loop_value<std::size_t>(*loop, "last_row");
         from.steps = loop_value<std::size_t>(*loop, "steps");
         from.passed = loop_value<std::size_t>(*loop, "passed");
+        // (saved only before the rule held: fewer than `hold` checks passed)
+        if (last_row > from.steps || from.passed >= c.rule.hold)
+          throw io::InputError(
+              checkpoint_path(out_).string() + ": $.stage_state.loop",
+              "last_row must be at most steps, and passed below the rule's hold (" +
+                  std::to_string(c.rule.hold) + ")");
       }
       const auto st = prep::run_to_equilibrium(
           sim, c.rule, c.cell.damping_ratio,
@@ -586,6 +596,10 @@ class Runner {
         peak = loop_value<double>(*loop, "peak");
         gamma_peak = loop_value<double>(*loop, "gamma_at_peak");
         row_left = loop_value<std::size_t>(*loop, "row_left");
+        if (row_left > per_row)  // (a row is at most per_row steps)
+          throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.row_left",
+                               "must be at most a row's " + std::to_string(per_row) +
+                                   " steps, got " + std::to_string(row_left));
       } else {
         ts.add(row(sim, 0.0, area, h.sigma_n));
       }

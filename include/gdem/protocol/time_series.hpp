@@ -1,8 +1,10 @@
 // One row of a stage's time series, sampled from a simulation, and the CSV that holds them.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -87,6 +89,7 @@ class TimeSeries {
     try {
       ts.body_ = j.at("csv").get<std::string>();
       ts.rows_ = j.at("rows").get<std::size_t>();
+      check_rows(ts.body_, ts.rows_);
       const auto& l = j.at("last");
       if (!l.is_array() || l.size() != 16) throw std::runtime_error("16 values in \"last\"");
       Row& r = ts.last_;
@@ -104,6 +107,33 @@ class TimeSeries {
     return ts;
   }
   const Row& last() const { return last_; }
+  /// That `csv` is `rows` lines of `add`'s 16 numbers (a checkpoint's rows go into the
+  /// stage's CSV as they are).
+  static void check_rows(const std::string& csv, std::size_t rows) {
+    std::size_t lines = 0;
+    for (std::size_t at = 0; at < csv.size(); ++lines) {
+      const std::size_t end = csv.find('\n', at);
+      if (end == std::string::npos) throw std::runtime_error("\"csv\" does not end its last row");
+      std::size_t fields = 0;
+      for (std::size_t f = at; f <= end; ++fields) {
+        const std::size_t stop = std::min(csv.find(',', f), end);
+        const std::string field = csv.substr(f, stop - f);
+        char* rest = nullptr;
+        if (field.empty() || field.find_first_of(" \t") != std::string::npos ||
+            (std::strtod(field.c_str(), &rest), *rest != '\0'))
+          throw std::runtime_error("row " + std::to_string(lines + 1) + " of \"csv\" has '" +
+                                   field.substr(0, 40) + "' where a number belongs");
+        f = stop + 1;
+      }
+      if (fields != 16)
+        throw std::runtime_error("row " + std::to_string(lines + 1) + " of \"csv\" has " +
+                                 std::to_string(fields) + " values, not 16");
+      at = end + 1;
+    }
+    if (lines != rows)
+      throw std::runtime_error("\"csv\" has " + std::to_string(lines) +
+                               " rows where \"rows\" says " + std::to_string(rows));
+  }
   void write(const std::filesystem::path& path) const {
     io::write_atomically(path,
                          "step,time,gamma,sigma_xx,sigma_yy,sigma_xy,pressure,tau_over_sigma_n,"
