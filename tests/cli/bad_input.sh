@@ -24,6 +24,7 @@ check twice_nested "{$ok, \"model\": {\"kappa\": 1e4}, \"stages\": [[1, {\"a\": 
 check missing_state '{"particles": {"from": "nowhere.json"}, "stages": [{"type": "compress"}]}' '$.particles.from: '"$work"'/nowhere.json: cannot open the state file'
 check missing_sibling '{"particles": {"after": "no-such-run"}, "stages": [{"type": "compress"}]}' '$.particles.after: the run "no-such-run" has no final state: '
 check radius "{\"particles\": {\"count\": 16, \"diameter_min\": 0}, \"stages\": [{\"type\": \"lattice\"}]}" '$.particles.diameter_min: must be > 0, got 0'
+check diameters "{\"particles\": {\"count\": 16, \"diameter_min\": 1, \"diameter_max\": 0.5}, \"stages\": [{\"type\": \"lattice\"}]}" '$.particles.diameter_max: must be >= diameter_min (1), got 0.5'
 # Not a protocol at all: a directory in its place, a checkpoint whose fields have other types.
 check_run() {  # check_run NAME EXPECTED_TEXT ARGS...
   name=$1 text=$2

@@ -279,10 +279,12 @@ inline void check_time_step(const Protocol& p) {
   m << p.dt_factor << " is past the stability limit of " << names[int(p.integrator)]
     << " for contacts with zeta = " << zeta_at << ": about " << limit
     << " in a dense packing (measured critical time step, "
-    << "integrate/stability.hpp); use at most " << 0.5 * limit << " (the study uses 0.02), or set "
-    << "\"allow_unstable_dt\": true to run anyway";
-  if (!p.allow_unstable_dt) io::JsonObject::fail("$.dt_factor", m.str());
-  std::fprintf(stderr, "gdem: warning: $.dt_factor: %s\n", m.str().c_str());
+    << "integrate/stability.hpp); use at most " << 0.5 * limit << " (the study uses 0.02)";
+  if (!p.allow_unstable_dt)
+    io::JsonObject::fail("$.dt_factor",
+                         m.str() + ", or set \"allow_unstable_dt\": true to run anyway");
+  std::fprintf(stderr, "gdem: warning: $.dt_factor: %s; running anyway (\"allow_unstable_dt\")\n",
+               m.str().c_str());
 }
 
 /// Reads a protocol document; relative paths in it are taken from `base_dir`, and a run
@@ -317,7 +319,9 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     p.particles.d_min = parts.number("diameter_min", p.particles.d_min, 0.0, HUGE_VAL, true);
     p.particles.d_max = parts.number("diameter_max", p.particles.d_max, 0.0, HUGE_VAL, true);
     if (p.particles.d_max < p.particles.d_min)
-      io::JsonObject::fail(parts.path_of("diameter_max"), "must be >= diameter_min");
+      io::JsonObject::fail(parts.path_of("diameter_max"),
+                           "must be >= diameter_min (" + io::JsonObject::num(p.particles.d_min) +
+                               "), got " + io::JsonObject::num(p.particles.d_max));
     p.particles.density = parts.number("density", p.particles.density, 0.0, HUGE_VAL, true);
     p.particles.seed =
         std::uint64_t(parts.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
