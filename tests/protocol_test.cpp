@@ -196,6 +196,20 @@ BOOST_AUTO_TEST_CASE(state_file_round_trips_exactly) {
   BOOST_TEST((wrapped.s[0] == Vec2(0.25, 0.5)));
   BOOST_TEST((wrapped.s[1] == Vec2(0.0, 0.375)));
   BOOST_TEST((wrapped.s[2] == st.s[2]));
+  // a state at rest may leave out its zero rates, velocities, spins and springs
+  doc = protocol::to_json(st);
+  for (const char* key : {"h_dot", "springs"}) doc.erase(key);
+  doc["discs"].erase("v");
+  doc["discs"].erase("omega");
+  const auto rest = protocol::state_from_json(doc, "$");
+  BOOST_TEST(rest.size() == st.size());
+  BOOST_TEST(rest.h_dot.isZero(0.0));
+  BOOST_TEST(rest.springs.empty());
+  for (std::size_t i = 0; i < rest.size(); ++i) {
+    BOOST_TEST((rest.v[i] == Vec2::Zero()));
+    BOOST_TEST(rest.omega[i] == 0.0);
+    BOOST_TEST((rest.s[i] == st.s[i]));
+  }
 }
 
 BOOST_AUTO_TEST_CASE(bad_state_files_are_errors_naming_their_path) {

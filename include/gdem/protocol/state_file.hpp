@@ -25,7 +25,9 @@ inline nlohmann::json mat_json(const Mat2& m) {
 /// {"format": "gdem-state", "version": 1, "density", "time", "h": [[hxx, hxy], [hyx, hyy]],
 ///  "h_dot", "discs": {"radius": [...], "s": [[sx, sy]...], "v": [[vx, vy]...],
 ///  "omega": [...]}, "springs": [[i, j, u]...]} — s are reduced coordinates in [0,1)^2
-///  (others are wrapped into it when read).
+///  (others are wrapped into it when read). A state at rest may leave out what is zero or
+///  empty: "h_dot", "v", "omega" and "springs" (a packing written by hand, or by a frictionless
+///  code, has neither spins nor tangential springs).
 inline nlohmann::json to_json(const State& st) {
   nlohmann::json d;
   d["radius"] = st.radius;
@@ -87,13 +89,15 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
   if (const double det = st.h.determinant(); !(det > 0.0 && std::isnormal(det)))
     io::JsonObject::fail(o.path_of("h"), "det h must be positive (and a normal number), got " +
                                              io::JsonObject::num(det));
-  st.h_dot = detail::mat_of(o.get("h_dot"), o.path_of("h_dot"));
+  st.h_dot = o.has("h_dot") ? detail::mat_of(o.get("h_dot"), o.path_of("h_dot")) : Mat2::Zero();
   auto d = o.object("discs");
   const auto& r = d.array("radius");
   const auto& s = d.array("s");
-  const auto& v = d.array("v");
-  const auto& w = d.array("omega");
   const std::size_t n = r.size();
+  // (absent velocities and spins are zero: n zeros in their place)
+  const nlohmann::json at_rest(n, nlohmann::json(0.0)), pairs_at_rest(n, {0.0, 0.0});
+  const auto& v = d.has("v") ? d.array("v") : pairs_at_rest;
+  const auto& w = d.has("omega") ? d.array("omega") : at_rest;
   if (n == 0) io::JsonObject::fail(d.path_of("radius"), "no discs");
   for (const auto* a : {&s, &v, &w})
     if (a->size() != n)
@@ -114,7 +118,8 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
     st.omega.push_back(detail::finite(w[i], d.path_of("omega") + k));
   }
   d.finish();
-  const auto& sp = o.array("springs");
+  const nlohmann::json no_springs = nlohmann::json::array();
+  const auto& sp = o.has("springs") ? o.array("springs") : no_springs;
   for (std::size_t k = 0; k < sp.size(); ++k) {
     const std::string p = o.path_of("springs") + "[" + std::to_string(k) + "]";
     const auto& e = sp[k];
