@@ -105,6 +105,10 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
       {"/stages/1/name", std::string(129, 'a'), "$.stages[1].name", "(at most 128)"},
       {"/model", {{"kappa", 1e300}, {"sigma0", 1e300}}, "$.model.kappa", "not a usable number"},
       {"/particles", {{"after", ".."}}, "$.particles.after", "must name a sibling run"},
+      {"/neighbour_search",
+       {{"type", "cell"}, {"skin", 0.04}},
+       "$.neighbour_search.skin",
+       "a cell search, rebuilt every step, has no skin"},
   };
   for (const auto& c : cases) {
     auto doc = minimal();
@@ -113,6 +117,9 @@ BOOST_AUTO_TEST_CASE(bad_values_are_errors_naming_path_and_value) {
     BOOST_TEST(path == c.path, c.pointer);
     BOOST_TEST(what.find(c.says) != std::string::npos, c.pointer << ": " << what);
   }
+  auto cell = minimal();  // (a cell search counts no skin)
+  cell["neighbour_search"] = {{"type", "cell"}};
+  BOOST_TEST(protocol::parse_protocol(cell, ".").skin == 0.0);
 }
 
 BOOST_AUTO_TEST_CASE(a_time_step_past_each_integrators_limit_is_refused_with_the_limit) {

@@ -351,9 +351,15 @@ inline Protocol parse_protocol(const nlohmann::json& j, const std::filesystem::p
     auto ns = root.object("neighbour_search");
     p.search = ns.string("type", "verlet", {"verlet", "cell"}) == "verlet" ? SearchKind::verlet
                                                                            : SearchKind::cell;
-    p.skin = ns.number("skin", p.skin, 0.0, HUGE_VAL, p.search == SearchKind::verlet);
-    if (p.search == SearchKind::verlet)
+    if (p.search == SearchKind::verlet) {
+      p.skin = ns.number("skin", p.skin, 0.0, HUGE_VAL, true);
       p.inner_skin = ns.number("inner_skin", p.inner_skin, 0.0, p.skin, true);
+    } else {
+      for (const char* key : {"skin", "inner_skin"})
+        if (ns.has(key))
+          io::JsonObject::fail(ns.path_of(key), "a cell search, rebuilt every step, has no skin");
+      p.skin = 0.0;  // (nor does the minimum image's test count one)
+    }
     ns.finish();
   }
   p.dt_factor = root.number("dt_factor", p.dt_factor, 0.0, 1.0, true);
