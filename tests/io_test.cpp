@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "gdem/catalogue.hpp"
+#include "gdem/io/progress.hpp"
 #include "gdem/io/vtk.hpp"
 #include "gdem/measure/disc_stress.hpp"
 #include "gdem/protocol/lammps_data.hpp"
@@ -183,4 +184,18 @@ BOOST_AUTO_TEST_CASE(vtk_snapshots_hold_every_disc_and_contact) {
   BOOST_TEST((sum / sim.cell().area() - sim.contact_stress()).norm() <
              1e-12 * sim.contact_stress().norm());
   BOOST_TEST(sim.contact_stress().trace() > 0.0);
+}
+
+BOOST_AUTO_TEST_CASE(progress_counts_its_rate_and_eta_from_its_first_update) {
+  // A stage resumed at 50 % after 1000 steps: 10 s later, at 2000 steps and 75 %, this run
+  // went 100 steps/s and takes 10 s more for the last quarter (counted from the first update,
+  // not from step 0: the earlier steps were another run's).
+  const std::string line = io::Progress::text("shear", 0.75, 2000, "gamma 0.3", 10.0, 1000, 0.5);
+  BOOST_TEST(line == "shear   75.0 %  gamma 0.3  100 steps/s  ETA 10 s");
+  // An end not known in advance: the step, no ETA.
+  BOOST_TEST(io::Progress::text("compress", -1.0, 600, "p 1", 2.0, 200, -1.0) ==
+             "compress  step 600  p 1  200 steps/s");
+  // Nothing done yet: no rate, no ETA.
+  BOOST_TEST(io::Progress::text("shake", 0.5, 1000, "d", 0.0, 1000, 0.5) ==
+             "shake   50.0 %  d  0 steps/s");
 }

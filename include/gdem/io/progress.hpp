@@ -32,9 +32,23 @@ class Progress {
     }
     if (now - last_ < std::chrono::milliseconds(tty_ ? 500 : 10000)) return;
     last_ = now;
-    const double wall = std::chrono::duration<double>(now - start_).count();
-    const double rate = wall > 0.0 && steps > steps0_ ? double(steps - steps0_) / wall : 0.0;
-    std::string line = stage_;
+    const std::string line =
+        text(stage_, done, steps, measure, std::chrono::duration<double>(now - start_).count(),
+             steps0_, done0_);
+    if (tty_)
+      std::fprintf(stderr, "\r%s\033[K", line.c_str());  // (the rest of the line erased)
+    else
+      std::fprintf(stderr, "%s\n", line.c_str());
+    printed_ = true;
+  }
+
+  /// The line for `steps` and `done` (negative: not known), `wall` seconds after the first
+  /// update shown, which was at steps0 and done0: steps/s and the ETA over that span.
+  static std::string text(const std::string& stage, double done, std::size_t steps,
+                          const std::string& measure, double wall, std::size_t steps0,
+                          double done0) {
+    const double rate = wall > 0.0 && steps > steps0 ? double(steps - steps0) / wall : 0.0;
+    std::string line = stage;
     char buf[160];
     if (done >= 0.0) {
       std::snprintf(buf, sizeof buf, "  %5.1f %%", 100.0 * done);
@@ -46,15 +60,11 @@ class Progress {
     line += "  " + measure;
     std::snprintf(buf, sizeof buf, "  %.3g steps/s", rate);
     line += buf;
-    if (done > done0_ && done < 1.0 && done0_ >= 0.0) {
-      std::snprintf(buf, sizeof buf, "  ETA %.0f s", wall * (1.0 - done) / (done - done0_));
+    if (done > done0 && done < 1.0 && done0 >= 0.0) {
+      std::snprintf(buf, sizeof buf, "  ETA %.0f s", wall * (1.0 - done) / (done - done0));
       line += buf;
     }
-    if (tty_)
-      std::fprintf(stderr, "\r%s\033[K", line.c_str());  // (the rest of the line erased)
-    else
-      std::fprintf(stderr, "%s\n", line.c_str());
-    printed_ = true;
+    return line;
   }
 
   void finish() {
