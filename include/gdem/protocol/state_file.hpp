@@ -94,8 +94,10 @@ inline State state_from_json(const nlohmann::json& j, const std::string& where) 
   const auto& r = d.array("radius");
   const auto& s = d.array("s");
   const std::size_t n = r.size();
-  // (absent velocities and spins are zero: n zeros in their place)
-  const nlohmann::json at_rest(n, nlohmann::json(0.0)), pairs_at_rest(n, {0.0, 0.0});
+  // (absent velocities and spins are zero: n zeros in their place, made only then)
+  nlohmann::json at_rest, pairs_at_rest;
+  if (!d.has("v")) pairs_at_rest = nlohmann::json(n, {0.0, 0.0});
+  if (!d.has("omega")) at_rest = nlohmann::json(n, nlohmann::json(0.0));
   const auto& v = d.has("v") ? d.array("v") : pairs_at_rest;
   const auto& w = d.has("omega") ? d.array("omega") : at_rest;
   if (n == 0) io::JsonObject::fail(d.path_of("radius"), "no discs");
