@@ -9,3 +9,12 @@ gdem_warnings(gdem-bench-micro)
 add_executable(gdem-bench gdem_bench.cpp)
 target_link_libraries(gdem-bench PRIVATE gdem::gdem)
 gdem_warnings(gdem-bench)
+
+if(GDEM_BUILD_TESTS)
+  # A time step past the stepper's bound is refused before anything runs (parse only: the
+  # state is never read).
+  add_test(NAME bench_refuses_an_unstable_dt
+           COMMAND gdem-bench --state never-read.json --dt-factor 5)
+  set_tests_properties(bench_refuses_an_unstable_dt PROPERTIES PASS_REGULAR_EXPRESSION
+                       "dt-factor 5 is past velocity_verlet's stability bound 0.273")
+endif()

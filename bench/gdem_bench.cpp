@@ -13,6 +13,7 @@
 
 #include "gdem/catalogue.hpp"
 #include "gdem/core/minimum_image.hpp"
+#include "gdem/integrate/stability.hpp"
 #include "gdem/io/atomic_file.hpp"
 #include "gdem/measure/coordination.hpp"
 #include "gdem/measure/inertial_number.hpp"
@@ -62,7 +63,8 @@ struct Options {
       "--skin: one level, a plain Verlet list). --segments K: the S steps as K runs of S/K,\n"
       "each timed; adds the median and the 10th and 90th percentiles of their speeds, which\n"
       "a few runs stalled by the machine (a virtual CPU taken away for milliseconds) do not\n"
-      "move as they move the whole run's.\n",
+      "move as they move the whole run's. --dt-factor F: dt = F sqrt(m_min / kN), at most\n"
+      "the stepper's bound at --zeta in a dense packing (integrate/stability.hpp).\n",
       why.c_str());
   std::exit(2);
 }
@@ -138,6 +140,26 @@ Options parse(int argc, char** argv) {
   if (o.search != "verlet" && o.search != "cell") usage("bad --search " + o.search);
   if (o.order != "file" && o.order != "shuffled" && o.order != "sorted")
     usage("bad --order " + o.order);
+  if (o.integrator != "gear3" && o.integrator != "velocity_verlet" &&
+      o.integrator != "symplectic_euler")
+    usage("bad --integrator " + o.integrator);
+  if (!(o.dt_factor > 0.0)) usage("--dt-factor must be positive");
+  if (o.zeta >= 0.0 && o.zeta <= 1.0) {  // (another zeta the law refuses)
+    // a time step past the stepper's bound in a dense packing blows up: refused, not timed
+    const double bound = o.integrator == "gear3"
+                             ? integrate::max_dt_factor<integrate::Gear3>(o.zeta)
+                         : o.integrator == "velocity_verlet"
+                             ? integrate::max_dt_factor<integrate::VelocityVerlet>(o.zeta)
+                             : integrate::max_dt_factor<integrate::SymplecticEuler>(o.zeta);
+    if (o.dt_factor > bound) {
+      char m[200];
+      std::snprintf(m, sizeof m,
+                    "--dt-factor %g is past %s's stability bound %.3g at zeta %g "
+                    "(integrate/stability.hpp): the run would blow up",
+                    o.dt_factor, o.integrator.c_str(), bound, o.zeta);
+      usage(m);
+    }
+  }
   return o;
 }
 
