@@ -606,6 +606,44 @@ BOOST_AUTO_TEST_CASE(a_shear_stopped_within_a_row_resumes_bit_for_bit) {
   }
 }
 
+BOOST_AUTO_TEST_CASE(a_compression_stopped_between_checks_resumes_bit_for_bit) {
+  // Checks 2000 steps apart: a signal is answered at the first safe point, 500 steps in (a
+  // pending signal stops the run after its lattice, the resumed one there), and the run
+  // resumed from that checkpoint writes what an uninterrupted one does.
+  const auto dir = std::filesystem::temp_directory_path() / "gdem-between-checks";
+  std::filesystem::remove_all(dir);
+  const auto doc = json::parse(R"({"particles": {"count": 64, "seed": 6},
+      "checkpoint_every_seconds": 1e9, "record_every_steps": 1000, "stages": [{"type": "lattice"},
+      {"type": "compress", "mu": 0.3, "equilibrium": {"check_every": 2000, "max_steps": 6000}}]})");
+  const json source = {{"protocol", doc}, {"base_dir", "."}};
+  const auto p = protocol::parse_protocol(doc, ".");
+  bool converged = true;
+  for (const char* d : {"whole", "stopped"}) std::filesystem::create_directories(dir / d);
+  protocol::run_protocol(p, protocol::initial_state(p), dir / "whole", converged, source);
+  json ck;
+  for (int stop = 0; stop < 2; ++stop) {
+    protocol::detail::pending_signal() = SIGTERM;
+    try {
+      protocol::run_protocol(p, stop ? protocol::State{} : protocol::initial_state(p),
+                             dir / "stopped", converged, source, stop ? &ck : nullptr);
+      BOOST_ERROR("the run did not stop");
+    } catch (const protocol::Interrupted&) {
+    }
+    protocol::detail::pending_signal() = 0;
+    ck = protocol::read_checkpoint(dir / "stopped");
+  }
+  BOOST_TEST(ck.at("stage").get<int>() == 1);
+  BOOST_TEST(ck.at("stage_state").at("loop").at("steps").get<std::size_t>() == 500u);
+  BOOST_TEST(ck.at("stage_state").at("simulation").at("steps").get<std::size_t>() == 500u);
+  protocol::run_protocol(p, {}, dir / "stopped", converged, source, &ck);
+  for (const char* f : {"1-compress.csv", "state.json"}) {
+    const auto whole = file_text(dir / "whole" / f);
+    BOOST_TEST(whole.size() > 100u, f);
+    BOOST_TEST((whole == file_text(dir / "stopped" / f)), f);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 BOOST_AUTO_TEST_CASE(a_doctored_checkpoint_inside_a_shake_or_a_compression_is_refused) {
   // Stopped by a signal inside the stage (a pending signal stops a run after its lattice, and
   // the resumed run at the stage's first safe point), the checkpoint's loop state doctored:

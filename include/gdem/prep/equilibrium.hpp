@@ -64,22 +64,40 @@ EquilibriumStatus equilibrium_status(const Sim& sim) {
   return st;
 }
 
+/// Nothing between checks (run_to_equilibrium's default).
+struct NoPause {
+  void operator()(std::size_t, std::size_t) const {}
+};
+
 /// Steps `sim` (whose cell holds the stress targets) until `rule` holds or max_steps pass.
 /// At every check the cell's damping is reset to `cell_damping_ratio` of critical for the
 /// current contact network (`damp_cell`), and `observe(status)` is called (progress).
-/// A run resumed from a checkpoint continues from the status `from` it had there.
-template <class Sim, class Observer>
+/// Checks fall at multiples of check_every steps; where they are further apart than
+/// `pause_every`, the steps between them go in runs of at most that many, each followed by
+/// `pause(steps, passed)` (the protocol runner's safe point: a checkpoint, a signal answered).
+/// A run resumed from a checkpoint continues from the status `from` it had there, between
+/// two checks or at one. The runs' lengths do not change the trajectory.
+template <class Sim, class Observer, class Pause = NoPause>
 EquilibriumStatus run_to_equilibrium(Sim& sim, const EquilibriumRule& rule,
                                      double cell_damping_ratio, Observer&& observe,
-                                     const EquilibriumStatus& from = {}) {
-  if (rule.check_every == 0 || rule.hold == 0)
-    throw std::invalid_argument("equilibrium rule: check_every and hold must be positive");
+                                     const EquilibriumStatus& from = {}, Pause pause = {},
+                                     std::size_t pause_every = std::size_t(-1)) {
+  if (rule.check_every == 0 || rule.hold == 0 || pause_every == 0)
+    throw std::invalid_argument(
+        "equilibrium rule: check_every, hold and the pauses' steps must be positive");
   std::size_t steps = from.steps, passed = from.passed;
   EquilibriumStatus st;
   while (steps < rule.max_steps) {
-    damp_cell(sim, cell_damping_ratio);
-    sim.run(rule.check_every);
-    steps += rule.check_every;
+    // (a check's damping is set at its start; a run resumed between checks has it already:
+    // the cell's damping is in its state)
+    if (steps % rule.check_every == 0) damp_cell(sim, cell_damping_ratio);
+    const std::size_t check = (steps / rule.check_every + 1) * rule.check_every;
+    while (steps < check) {
+      const std::size_t n = std::min(check - steps, pause_every);
+      sim.run(n);
+      steps += n;
+      if (steps < check) pause(steps, passed);
+    }
     st = equilibrium_status(sim);
     const bool ok = st.stress_error <= rule.stress_tolerance &&
                     st.unbalanced <= rule.unbalanced_force && st.kinetic <= rule.kinetic_energy;

@@ -181,6 +181,10 @@ class Runner {
     last_checkpoint_ = std::chrono::steady_clock::now();
   }
 
+  // The most steps between two safe points inside a stage's loop (a shear's rows and a
+  // compression's checks may be millions of steps apart).
+  static constexpr std::size_t safe_point_steps = 500;
+
   // A point of a stage's loop where its whole state is `sim`, `ts` and what `loop()`
   // returns: writes a checkpoint there if one is due or a signal asked the run to stop
   // (then throws Interrupted).
@@ -506,6 +510,13 @@ class Runner {
               "last_row must be at most steps, and passed below the rule's hold (" +
                   std::to_string(c.rule.hold) + ")");
       }
+      // (at every check that has not converged, and between checks further apart than
+      // safe_point_steps: a signal is answered within that many steps)
+      const auto at_safe_point = [&](std::size_t steps, std::size_t passed) {
+        safe_point(sim, ts, stage, [&] {
+          return nlohmann::json{{"last_row", last_row}, {"steps", steps}, {"passed", passed}};
+        });
+      };
       const auto st = prep::run_to_equilibrium(
           sim, c.rule, c.cell.damping_ratio,
           [&](const prep::EquilibriumStatus& s) {
@@ -518,13 +529,9 @@ class Runner {
             std::snprintf(m, sizeof m, "p/sigma0 %.5f  e %.4f  Ek %.1e  unbalanced %.1e",
                           s.pressure / c.sigma0, s.void_ratio, s.kinetic, s.unbalanced);
             progress.update(-1.0, s.steps, m);
-            if (!s.converged)
-              safe_point(sim, ts, stage, [&] {
-                return nlohmann::json{
-                    {"last_row", last_row}, {"steps", s.steps}, {"passed", s.passed}};
-              });
+            if (!s.converged) at_safe_point(s.steps, s.passed);
           },
-          from);
+          from, at_safe_point, safe_point_steps);
       progress.finish();
       out = finish(sim, ts, 0.0, area, c.sigma0, stage.name);
       out["converged"] = st.converged;
@@ -611,7 +618,7 @@ class Runner {
         if (row_left == 0) row_left = std::min(per_row, steps_for(h.gamma_max - gamma()));
         // (a safe point after every chunk, not only at rows: a row may be millions of steps)
         while (row_left > 0) {
-          const std::size_t chunk = std::min<std::size_t>(row_left, 500);
+          const std::size_t chunk = std::min(row_left, safe_point_steps);
           prep::damp_cell(sim, h.cell.damping_ratio);
           sim.run(chunk);
           guard(sim, stage);
