@@ -531,7 +531,12 @@ class Runner {
             progress.update(-1.0, s.steps, m);
             if (!s.converged) at_safe_point(s.steps, s.passed);
           },
-          from, at_safe_point, safe_point_steps);
+          from,
+          [&](std::size_t steps, std::size_t passed) {  // (between two checks)
+            guard(sim, stage);
+            at_safe_point(steps, passed);
+          },
+          safe_point_steps);
       progress.finish();
       out = finish(sim, ts, 0.0, area, c.sigma0, stage.name);
       out["converged"] = st.converged;
