@@ -493,8 +493,17 @@ BOOST_AUTO_TEST_CASE(a_fresh_run_removes_what_an_earlier_run_left_by_its_records
                                            "snapshots/3-S2-0000004000-contacts.vtp",
                                            "state.json.tmp.4242",
                                            "snapshots/1-S1-0000000200-discs.vtp.tmp.7"};
-  const std::vector<std::string> users = {"notes.txt",          "9-mine.csv", "2-keep.csv",
-                                          "snapshots/mine.vtp", "S1.csv",     "state.json.tmp"};
+  const std::vector<std::string> users = {"notes.txt",
+                                          "9-mine.csv",
+                                          "2-keep.csv",
+                                          "snapshots/mine.vtp",
+                                          "snapshots/1--0000000100-discs.vtp",
+                                          "snapshots/x-S1-0000000100-discs.vtp",
+                                          "snapshots/1-S1-000000100-discs.vtp",
+                                          "snapshots/1-S1-0000000100-disc.vtp",
+                                          "S1.csv",
+                                          "state.json.tmp"};
+  BOOST_TEST(protocol::detail::snapshot_name("12-a-b-0000000001-contacts.vtp"));  // (a dashed name)
   for (const auto& f : theirs) put(f);
   for (const auto& f : users) put(f);
   put("../above", "outside");

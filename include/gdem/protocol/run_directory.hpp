@@ -7,7 +7,6 @@
 
 #include <cstddef>
 #include <filesystem>
-#include <regex>
 #include <set>
 #include <string>
 #include <system_error>
@@ -49,6 +48,23 @@ void scan(const std::filesystem::path& out, std::set<std::filesystem::path>& fil
         files.insert(e.path());
   }
 }
+// A snapshot's file name, as Runner::snapshot writes it: "<stage index>-<stage name>-<step,
+// 10 digits>-discs.vtp" or "...-contacts.vtp".
+inline bool snapshot_name(const std::string& name) {
+  const auto digits = [](const std::string& t) {
+    return !t.empty() && t.find_first_not_of("0123456789") == std::string::npos;
+  };
+  for (const std::string kind : {"-discs.vtp", "-contacts.vtp"}) {
+    if (name.size() <= kind.size() || name.compare(name.size() - kind.size(), kind.size(), kind))
+      continue;
+    const std::string stem = name.substr(0, name.size() - kind.size());
+    const std::size_t dash = stem.find('-');
+    // (the index, a dash, a name of at least one character, a dash, the step)
+    return dash != std::string::npos && digits(stem.substr(0, dash)) && stem.size() >= dash + 13 &&
+           stem[stem.size() - 11] == '-' && digits(stem.substr(stem.size() - 10));
+  }
+  return false;
+}
 }  // namespace detail
 
 /// The files in `out` that a run wrote there, as its records name them:
@@ -85,9 +101,8 @@ inline std::set<std::filesystem::path> earlier_run_files(const std::filesystem::
   if (const auto ck = detail::record(checkpoint_path(out));
       ck.is_object() && ck.contains("summary"))
     stages_of(ck["summary"]);
-  static const std::regex snapshot(R"([0-9]+-.+-[0-9]{10}-(discs|contacts)\.vtp)");
   detail::scan(out, files, [](bool top, const std::string& name) {
-    return io::is_temporary(name) || (!top && std::regex_match(name, snapshot));
+    return io::is_temporary(name) || (!top && detail::snapshot_name(name));
   });
   return files;
 }
