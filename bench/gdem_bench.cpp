@@ -13,11 +13,11 @@
 
 #include "gdem/catalogue.hpp"
 #include "gdem/core/minimum_image.hpp"
-#include "gdem/integrate/stability.hpp"
 #include "gdem/io/atomic_file.hpp"
 #include "gdem/measure/coordination.hpp"
 #include "gdem/measure/inertial_number.hpp"
 #include "gdem/measure/void_ratio.hpp"
+#include "gdem/protocol/protocol.hpp"
 #include "gdem/protocol/state.hpp"
 #include "gdem/protocol/state_file.hpp"
 
@@ -146,11 +146,12 @@ Options parse(int argc, char** argv) {
   if (!(o.dt_factor > 0.0)) usage("--dt-factor must be positive");
   if (o.zeta >= 0.0 && o.zeta <= 1.0) {  // (another zeta the law refuses)
     // a time step past the stepper's bound in a dense packing blows up: refused, not timed
-    const double bound = o.integrator == "gear3"
-                             ? integrate::max_dt_factor<integrate::Gear3>(o.zeta)
-                         : o.integrator == "velocity_verlet"
-                             ? integrate::max_dt_factor<integrate::VelocityVerlet>(o.zeta)
-                             : integrate::max_dt_factor<integrate::SymplecticEuler>(o.zeta);
+    using protocol::Integrator;
+    const double bound =
+        protocol::max_dt_factor(o.integrator == "gear3"             ? Integrator::gear3
+                                : o.integrator == "velocity_verlet" ? Integrator::velocity_verlet
+                                                                    : Integrator::symplectic_euler,
+                                o.zeta);
     if (o.dt_factor > bound) {
       char m[200];
       std::snprintf(m, sizeof m,
