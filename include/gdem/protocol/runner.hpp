@@ -261,14 +261,19 @@ class Runner {
     return l;
   }
 
+  // A resumed loop state refused: its `key` (empty: the loop state itself) is `what`.
+  [[noreturn]] void bad_loop(const std::string& key, const std::string& what) const {
+    throw io::InputError(
+        checkpoint_path(out_).string() + ": $.stage_state.loop" + (key.empty() ? "" : "." + key),
+        what);
+  }
   // A value of a resumed loop state, checked.
   template <class T>
   T loop_value(const nlohmann::json& loop, const char* key) const {
     try {
       return loop.at(key).get<T>();
     } catch (const nlohmann::json::exception&) {
-      throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop." + key,
-                           "is missing or has the wrong type");
+      bad_loop(key, "is missing or has the wrong type");
     }
   }
 
@@ -429,17 +434,14 @@ class Runner {
         path = loop_value<std::vector<double>>(*loop, "path");
         if (path.size() != p.size() ||
             !std::all_of(path.begin(), path.end(), [](double x) { return x >= 0.0 && x < 1e300; }))
-          throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.path",
-                               "must hold one finite distance >= 0 per disc");
+          bad_loop("path", "must hold one finite distance >= 0 per disc");
         std::istringstream rng_state(loop_value<std::string>(*loop, "rng"));
         if (!(rng_state >> rng))
-          throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.rng",
-                               "is not the state of the shaker's random generator");
+          bad_loop("rng", "is not the state of the shaker's random generator");
         redraws = loop_value<std::size_t>(*loop, "redraws");
         done = loop_value<double>(*loop, "done");
         if (!std::isfinite(done))  // (a NaN would end the stage at once)
-          throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.done",
-                               "must be finite");
+          bad_loop("done", "must be finite");
       } else {
         prep::random_velocities(p, target, rng);
         sim.restart();
@@ -505,10 +507,8 @@ class Runner {
         from.passed = loop_value<std::size_t>(*loop, "passed");
         // (saved only before the rule held: fewer than `hold` checks passed)
         if (last_row > from.steps || from.passed >= c.rule.hold)
-          throw io::InputError(
-              checkpoint_path(out_).string() + ": $.stage_state.loop",
-              "last_row must be at most steps, and passed below the rule's hold (" +
-                  std::to_string(c.rule.hold) + ")");
+          bad_loop("", "last_row must be at most steps, and passed below the rule's hold (" +
+                           std::to_string(c.rule.hold) + ")");
       }
       // (at every check that has not converged, and between checks further apart than
       // safe_point_steps: a signal is answered within that many steps)
@@ -609,8 +609,7 @@ class Runner {
         gamma_peak = loop_value<double>(*loop, "gamma_at_peak");
         row_left = loop_value<std::size_t>(*loop, "row_left");
         if (row_left > per_row)  // (a row is at most per_row steps)
-          throw io::InputError(checkpoint_path(out_).string() + ": $.stage_state.loop.row_left",
-                               "must be at most a row's " + std::to_string(per_row) +
+          bad_loop("row_left", "must be at most a row's " + std::to_string(per_row) +
                                    " steps, got " + std::to_string(row_left));
       } else {
         ts.add(row(sim, 0.0, area, h.sigma_n));
