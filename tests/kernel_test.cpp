@@ -118,6 +118,14 @@ void vector_lanes_match_scalar(double zeta_t) {
   BOOST_TEST(worst_position <= exact * 1e-13);
   const Mat2 d = fast.contact_stress() - slow.contact_stress();
   BOOST_TEST(d.norm() < 1e-10 * slow.contact_stress().norm());
+  // The cell's virial, summed per lane in the kernel, against the entries' sum at the
+  // positions the forces saw: those of now for the kick-drift steppers.
+  if constexpr (IncrementsFromVelocity<Step>) {
+    Mat2 entries = Mat2::Zero();
+    fast.for_each_contact(
+        [&](auto, auto, const Vec2& l, const Vec2& f) { entries -= f * l.transpose(); });
+    BOOST_TEST((fast.contact_virial() - entries).norm() < 1e-13 * entries.norm());
+  }
   BOOST_TEST(fast.deepest_contact().ratio == slow.deepest_contact().ratio,
              boost::test_tools::tolerance(1e-12));
   BOOST_TEST(fast.deepest_contact().i == slow.deepest_contact().i);

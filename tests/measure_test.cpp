@@ -3,7 +3,6 @@
 #include <boost/mpl/list.hpp>
 #include <boost/test/unit_test.hpp>
 
-#include <algorithm>
 #include <cmath>
 #include <type_traits>
 
@@ -81,10 +80,11 @@ BOOST_AUTO_TEST_CASE(kinetic_stress_is_the_sum_of_m_v_v_over_every_disc) {
 
 // A fixed cell's kernel sums no virial: stress() sums it from the pairs' stored forces when
 // asked. A Controlled cell held still (every component strain-controlled at rate 0) sums it
-// in the kernel at every evaluation. Both run the same frictional sample, so both ways must
-// give the same virial: to rounding for the kick-drift steppers, which leave the positions
-// where the forces saw them; Gear's corrector moves them after the forces: 1.2e-5 of the
-// virial in this rattling sample, whose stiffest contacts have omega dt = 0.16.
+// in the kernel at every evaluation (the first time in a standalone one). Both run the same
+// frictional sample, so both ways must give the same virial: to rounding for the kick-drift
+// steppers, which leave the positions where the forces saw them; Gear's corrector moves them
+// after the forces: 1.2e-5 of the virial in this rattling sample, whose stiffest contacts have
+// omega dt = 0.16.
 using VirialSteppers =
     boost::mpl::list<integrate::VelocityVerlet, integrate::SymplecticEuler, integrate::Gear3>;
 BOOST_AUTO_TEST_CASE_TEMPLATE(a_fixed_cells_virial_on_demand_is_the_kernels, Step, VirialSteppers) {
@@ -98,6 +98,9 @@ BOOST_AUTO_TEST_CASE_TEMPLATE(a_fixed_cells_virial_on_demand_is_the_kernels, Ste
   Simulation<contact::LinearFrictional, Step, cell::Controlled, search::VerletList> held(
       law, cell::Controlled(h, still), search::VerletList(0.05), p, 2e-4);
   static_assert(!decltype(fixed)::sums_virial && decltype(held)::sums_virial);
+  // (the evaluation at the start, standalone: the same sums to rounding for every stepper)
+  const Mat2 start = held.contact_virial();
+  BOOST_TEST((start - fixed.contact_virial()).norm() < 1e-12 * start.norm());
   double worst = 0.0;
   for (int round = 0; round < 5; ++round) {
     fixed.run(20);
