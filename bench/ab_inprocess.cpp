@@ -1,0 +1,100 @@
+// The driver of bench/ab_inprocess.py: two builds of the step loop in one process, on the same
+// state, timed in alternate blocks of steps. A is `SimulationBase` (the baseline revision's
+// simulation.hpp, renamed by the script), B the working tree's `Simulation` (or, for the
+// control, SimulationBase again). Blocks of a few hundred steps, A then B, so that each pair of
+// timings sees the same moment of the machine; the result is the median of the pairs' B/A.
+//
+//   ab-inprocess STATE PAIRS BLOCK      (built with -DAB_CELL_SHEAR, -DAB_FRICTIONLESS, -DAB_GEAR3)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+#include "ab_base_simulation.hpp"  // (the script's: SimulationBase, after gdem/simulation.hpp)
+#include "gdem/catalogue.hpp"
+#include "gdem/measure/inertial_number.hpp"
+#include "gdem/measure/void_ratio.hpp"
+#include "gdem/protocol/protocol.hpp"
+#include "gdem/protocol/state.hpp"
+#include "gdem/protocol/state_file.hpp"
+
+using namespace gdem;
+
+#ifdef AB_FRICTIONLESS
+using Law = contact::LinearFrictionless;
+#else
+using Law = contact::LinearFrictional;
+#endif
+#ifdef AB_GEAR3
+using Step = integrate::Gear3;
+#else
+using Step = integrate::VelocityVerlet;
+#endif
+#ifdef AB_CELL_SHEAR
+using Cell = cell::Controlled;
+#else
+using Cell = cell::Fixed;
+#endif
+#ifdef AB_CONTROL
+template <class... P>
+using Candidate = SimulationBase<P...>;
+#else
+template <class... P>
+using Candidate = Simulation<P...>;
+#endif
+
+int main(int argc, char** argv) {
+  if (argc != 4) {
+    std::fprintf(stderr, "usage: ab-inprocess STATE PAIRS BLOCK\n");
+    return 2;
+  }
+  const int pairs = std::atoi(argv[2]), block = std::atoi(argv[3]);
+  protocol::State st = protocol::read_state(argv[1]);
+  st = protocol::renumbered(st, protocol::spatial_order(st));  // (as gdem-bench's default)
+  Law::Params prm;  // gdem-bench's defaults: the LAMMPS comparison's scene
+  prm.normal.kn = 1e4;
+  prm.normal.zeta = 0.7;
+  if constexpr (Law::produces_torque) prm.tangential.mu = 0.5;
+  double r_min = 1e300, mass = 0.0;
+  for (double r : st.radius) {
+    r_min = std::min(r_min, r);
+    mass += st.density * pi * r * r;
+  }
+  const double dt = 0.02 * std::sqrt(st.density * pi * r_min * r_min / 1e4);
+  const auto make_cell = [&] {
+#ifdef AB_CELL_SHEAR
+    const double rate =
+        measure::shear_rate_for(5e-4, measure::mean_diameter(st.radius), st.density, 1.0);
+    return Cell(st.h, cell::Control::simple_shear(rate, 1.0, 10.0 * mass / double(st.size())));
+#else
+    return Cell(st.h);
+#endif
+  };
+  using VL = search::VerletList;
+  SimulationBase<Law, Step, Cell, VL> a(Law(prm), make_cell(), VL(0.05, VL::automatic),
+                                        protocol::to_particles<Law::produces_torque>(st), dt);
+  Candidate<Law, Step, Cell, VL> b(Law(prm), make_cell(), VL(0.05, VL::automatic),
+                                   protocol::to_particles<Law::produces_torque>(st), dt);
+  a.run(200);  // (warm up)
+  b.run(200);
+  const auto now = [] { return std::chrono::steady_clock::now(); };
+  std::vector<double> ratio;  // B's speed over A's, per pair of blocks
+  for (int k = 0; k < pairs; ++k) {
+    const auto t0 = now();
+    a.run(std::size_t(block));
+    const auto t1 = now();
+    b.run(std::size_t(block));
+    const auto t2 = now();
+    ratio.push_back(std::chrono::duration<double>(t1 - t0).count() /
+                    std::chrono::duration<double>(t2 - t1).count());
+  }
+  std::sort(ratio.begin(), ratio.end());
+  const auto at = [&](double q) { return ratio[std::size_t(q * double(ratio.size() - 1) + 0.5)]; };
+  std::printf(
+      "{\"b_over_a\": %.4f, \"p25\": %.4f, \"p75\": %.4f, \"pairs\": %d, \"block\": %d, "
+      "\"particles\": %zu, \"same_trajectory\": %s}\n",
+      at(0.5), at(0.25), at(0.75), pairs, block, st.size(),
+      a.particles().s == b.particles().s ? "true" : "false");
+}

@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""The step loop of the working tree against a revision's, in one process: B/A with its spread.
+
+    bench/ab_inprocess.py --state FILE [--rev REV] [--cell fixed|shear] [--law frictional|
+                          frictionless] [--integrator velocity_verlet|gear3] [--pairs P]
+                          [--block S] [--cpu C] [--control]
+
+For changes of a few per cent, which this project's VMs hide from whole runs (bench/ab.py's
+pairs of runs a second apart range 0.7-1.4 on a bad day). The revision's
+include/gdem/simulation.hpp is compiled beside the working tree's, renamed SimulationBase,
+into one binary (bench/ab_inprocess.cpp, -O3 -march=native as the native build), which runs
+both simulations on the same state in alternate blocks of S steps (A then B, P pairs) on one
+CPU: each pair sees the same moment of the machine. Prints one JSON line: the median of the
+pairs' B/A speed ratios, their quartiles, and whether the trajectories stayed the same.
+--control compares the revision with itself: what the method reads for no change (on
+2026-12-25, 0.989-1.002 over 150-200 pairs of 500 steps: judge a B/A against that).
+
+Every other header is the working tree's for both: the step's (concepts.hpp, catalogue.hpp,
+core/, contact/, integrate/, cell/, search/) must be the revision's (the script refuses
+otherwise). Default: --rev HEAD, the study's shear scene off,
+frictional velocity Verlet in a fixed cell, 200 pairs of 500 steps.
+"""
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+HEADER = "include/gdem/simulation.hpp"
+# What the step loop is made of besides simulation.hpp: these must be the revision's.
+STEP_HEADERS = ["concepts.hpp", "catalogue.hpp", "core", "contact", "integrate", "cell", "search"]
+
+
+def base_header(rev):
+    """The revision's simulation.hpp with its class renamed SimulationBase and the names it
+    shares with the working tree's (namespace-level) left out."""
+    text = subprocess.run(["git", "-C", ROOT, "show", f"{rev}:{HEADER}"], check=True,
+                          capture_output=True, text=True).stdout
+    edits = [("class Simulation {", "class SimulationBase {"),
+             ("  Simulation(Law law,", "  SimulationBase(Law law,"),
+             ("namespace detail {\nstruct NoStorage {};\n}  // namespace detail\n", "")]
+    for old, new in edits:
+        if text.count(old) != 1:
+            sys.exit(f"ab_inprocess: {rev}'s {HEADER} does not have {old!r} once")
+        text = text.replace(old, new)
+    start = text.find("template <class Search>\nconcept tests_blocks")
+    end = text.find("};\n", start)
+    if start < 0 or end < 0:
+        sys.exit(f"ab_inprocess: {rev}'s {HEADER} has no tests_blocks concept to leave out")
+    text = text[:start] + text[end + 3:]
+    return text.replace("#pragma once", '#pragma once\n#include "gdem/simulation.hpp"', 1)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--state", required=True)
+    ap.add_argument("--rev", default="HEAD")
+    ap.add_argument("--cell", choices=["fixed", "shear"], default="fixed")
+    ap.add_argument("--law", choices=["frictional", "frictionless"], default="frictional")
+    ap.add_argument("--integrator", choices=["velocity_verlet", "gear3"],
+                    default="velocity_verlet")
+    ap.add_argument("--pairs", type=int, default=200)
+    ap.add_argument("--block", type=int, default=500)
+    ap.add_argument("--cpu", type=int, default=max(os.sched_getaffinity(0)))
+    ap.add_argument("--control", action="store_true",
+                    help="B is the revision too: the method's reading for no change")
+    a = ap.parse_args()
+    if a.pairs < 1 or a.block < 1:
+        sys.exit("ab_inprocess: --pairs and --block must be at least 1")
+    step = [f"include/gdem/{d}" for d in STEP_HEADERS]
+    others = subprocess.run(["git", "-C", ROOT, "diff", "--name-only", a.rev, "--", *step],
+                            check=True, capture_output=True, text=True).stdout.split()
+    if others:
+        sys.exit(f"ab_inprocess: {', '.join(others)} differ from {a.rev}, and both builds would "
+                 "use the working tree's")
+    with tempfile.TemporaryDirectory() as tmp:
+        with open(os.path.join(tmp, "ab_base_simulation.hpp"), "w") as f:
+            f.write(base_header(a.rev))
+        flags = {"shear": ["-DAB_CELL_SHEAR"], "frictionless": ["-DAB_FRICTIONLESS"],
+                 "gear3": ["-DAB_GEAR3"]}
+        defs = flags.get(a.cell, []) + flags.get(a.law, []) + flags.get(a.integrator, [])
+        if a.control:
+            defs.append("-DAB_CONTROL")
+        exe = os.path.join(tmp, "ab-inprocess")
+        subprocess.run(["g++", "-std=c++20", "-O3", "-DNDEBUG", "-march=native", "-fopenmp",
+                        "-I", tmp, "-I", os.path.join(ROOT, "include"), "-I",
+                        "/usr/include/eigen3", *defs, os.path.join(ROOT, "bench",
+                                                                   "ab_inprocess.cpp"),
+                        "-o", exe], check=True)
+        r = subprocess.run([exe, a.state, str(a.pairs), str(a.block)], capture_output=True,
+                           text=True, preexec_fn=lambda: os.sched_setaffinity(0, {a.cpu}))
+        if r.returncode != 0:
+            sys.exit(f"ab_inprocess: the run failed (exit {r.returncode}): {r.stderr.strip()}")
+        print(r.stdout.strip())
+
+
+if __name__ == "__main__":
+    main()
