@@ -17,4 +17,9 @@ if(GDEM_BUILD_TESTS)
            COMMAND gdem-bench --state never-read.json --dt-factor 5)
   set_tests_properties(bench_refuses_an_unstable_dt PROPERTIES PASS_REGULAR_EXPRESSION
                        "dt-factor 5 is past velocity_verlet's stability bound 0.273")
+  # ab_inprocess.py's control on a small sheared state (it compiles its own binary, ~25 s).
+  add_test(NAME bench_ab_inprocess_smoke
+           COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/cli/ab_inprocess_smoke.py
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/ab-inprocess-smoke)
+  set_tests_properties(bench_ab_inprocess_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
