@@ -3,7 +3,7 @@
 
     bench/ab_inprocess.py --state FILE [--rev REV] [--cell fixed|shear] [--law frictional|
                           frictionless] [--integrator velocity_verlet|gear3] [--pairs P]
-                          [--block S] [--cpu C] [--control]
+                          [--block S] [--cpu C] [--control] [--threads-a N] [--threads-b N]
 
 For changes of a few per cent, which this project's VMs hide from whole runs (bench/ab.py's
 pairs of runs a second apart range 0.7-1.4 on a bad day). The revision's
@@ -14,6 +14,9 @@ CPU: each pair sees the same moment of the machine. Prints one JSON line: the me
 pairs' B/A speed ratios, their quartiles, and whether the trajectories stayed the same.
 --control compares the revision with itself: what the method reads for no change (on
 2026-12-25, 0.989-1.002 over 150-200 pairs of 500 steps: judge a B/A against that).
+--threads-a/--threads-b run A or B with a team (the process then runs on every CPU it may
+use, not on --cpu): --control --threads-b 2 reads the speed-up of two threads over one at
+the same moments.
 
 Every other header is the working tree's for both: the step's (concepts.hpp, catalogue.hpp,
 core/, contact/, integrate/, cell/, search/) must be the revision's (the script refuses
@@ -65,9 +68,14 @@ def main():
     ap.add_argument("--cpu", type=int, default=max(os.sched_getaffinity(0)))
     ap.add_argument("--control", action="store_true",
                     help="B is the revision too: the method's reading for no change")
+    ap.add_argument("--threads-a", type=int, default=1)
+    ap.add_argument("--threads-b", type=int, default=1)
     a = ap.parse_args()
     if a.pairs < 1 or a.block < 1:
         sys.exit("ab_inprocess: --pairs and --block must be at least 1")
+    if a.threads_a < 1 or a.threads_b < 1:
+        sys.exit("ab_inprocess: --threads-a and --threads-b must be at least 1")
+    cpus = {a.cpu} if max(a.threads_a, a.threads_b) == 1 else os.sched_getaffinity(0)
     step = [f"include/gdem/{d}" for d in STEP_HEADERS]
     others = subprocess.run(["git", "-C", ROOT, "diff", "--name-only", a.rev, "--", *step],
                             check=True, capture_output=True, text=True).stdout.split()
@@ -88,8 +96,9 @@ def main():
                         "/usr/include/eigen3", *defs, os.path.join(ROOT, "bench",
                                                                    "ab_inprocess.cpp"),
                         "-o", exe], check=True)
-        r = subprocess.run([exe, a.state, str(a.pairs), str(a.block)], capture_output=True,
-                           text=True, preexec_fn=lambda: os.sched_setaffinity(0, {a.cpu}))
+        r = subprocess.run([exe, a.state, str(a.pairs), str(a.block), str(a.threads_a),
+                            str(a.threads_b)], capture_output=True, text=True,
+                           preexec_fn=lambda: os.sched_setaffinity(0, cpus))
         if r.returncode != 0:
             sys.exit(f"ab_inprocess: the run failed (exit {r.returncode}): {r.stderr.strip()}")
         print(r.stdout.strip())

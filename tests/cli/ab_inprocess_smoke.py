@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """bench/ab_inprocess.py on a small dense state: the control (HEAD against itself, a sheared
-cell) must run the same trajectory in both simulations and read a positive ratio; a bad
---pairs is refused. This keeps the script's renaming of simulation.hpp in step with the
+cell, B a team of two threads, A one thread on each CPU in turn) must run the same trajectory
+in both simulations (a team's is the one thread's, bit for bit) and read a positive ratio; a
+bad --pairs is refused. This keeps the script's renaming of simulation.hpp in step with the
 header. Usage: ab_inprocess_smoke.py ROOT WORK
 """
 import json
@@ -36,13 +37,15 @@ with open(path, "w") as f:
 
 script = os.path.join(root, "bench", "ab_inprocess.py")
 r = subprocess.run([sys.executable, script, "--state", path, "--cell", "shear", "--control",
-                    "--pairs", "3", "--block", "20"], capture_output=True, text=True)
+                    "--pairs", "3", "--block", "20", "--threads-b", "2"], capture_output=True,
+                   text=True)
 if r.returncode != 0:
     sys.exit(f"the control failed (exit {r.returncode}): {r.stderr}")
 out = json.loads(r.stdout)
 print(out)
 assert out["same_trajectory"] is True, out
 assert out["particles"] == cols * rows and out["pairs"] == 3 and out["block"] == 20, out
+assert out["threads"] == [1, 2], out
 assert out["b_over_a"] > 0.0 and out["p25"] <= out["b_over_a"] <= out["p75"], out
 
 bad = subprocess.run([sys.executable, script, "--state", path, "--pairs", "0"],
