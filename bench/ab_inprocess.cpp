@@ -6,7 +6,8 @@
 // One thread against a team (THREADS_A 1, THREADS_B > 1): A on each CPU in turn, the faster.
 //
 //   ab-inprocess STATE PAIRS BLOCK THREADS_A THREADS_B
-//   (built with -DAB_CELL_SHEAR, -DAB_FRICTIONLESS, -DAB_GEAR3, -DAB_CONTROL)
+//   (built with -DAB_CELL_SHEAR, -DAB_CELL_B_FIXED or -DAB_CELL_B_SHEAR, -DAB_FRICTIONLESS,
+//   -DAB_GEAR3, -DAB_CONTROL)
 #include <sched.h>
 
 #include <algorithm>
@@ -37,10 +38,17 @@ using Step = integrate::Gear3;
 #else
 using Step = integrate::VelocityVerlet;
 #endif
-#ifdef AB_CELL_SHEAR
-using Cell = cell::Controlled;
+#ifdef AB_CELL_SHEAR  // (A's cell; B's the same unless AB_CELL_B_FIXED or AB_CELL_B_SHEAR)
+using CellA = cell::Controlled;
 #else
-using Cell = cell::Fixed;
+using CellA = cell::Fixed;
+#endif
+#if defined(AB_CELL_B_SHEAR)
+using CellB = cell::Controlled;
+#elif defined(AB_CELL_B_FIXED)
+using CellB = cell::Fixed;
+#else
+using CellB = CellA;
 #endif
 #ifdef AB_CONTROL
 template <class... P>
@@ -69,23 +77,24 @@ int main(int argc, char** argv) {
     mass += st.density * pi * r * r;
   }
   const double dt = 0.02 * std::sqrt(st.density * pi * r_min * r_min / 1e4);
-  const auto make_cell = [&] {
-#ifdef AB_CELL_SHEAR
-    const double rate =
-        measure::shear_rate_for(5e-4, measure::mean_diameter(st.radius), st.density, 1.0);
-    return Cell(st.h, cell::Control::simple_shear(rate, 1.0, 10.0 * mass / double(st.size())));
-#else
-    return Cell(st.h);
-#endif
+  // (gdem-bench's --cell shear: simple shear at sigma_yy = 1, I = 5e-4)
+  const auto make_cell = [&]<class Cell>(Cell*) {
+    if constexpr (Cell::deforming) {
+      const double rate =
+          measure::shear_rate_for(5e-4, measure::mean_diameter(st.radius), st.density, 1.0);
+      return Cell(st.h, cell::Control::simple_shear(rate, 1.0, 10.0 * mass / double(st.size())));
+    } else {
+      return Cell(st.h);
+    }
   };
   using VL = search::VerletList;
-  using Base = SimulationBase<Law, Step, Cell, VL>;
+  using Base = SimulationBase<Law, Step, CellA, VL>;
   const auto make_base = [&] {
-    return std::make_unique<Base>(Law(prm), make_cell(), VL(0.05, VL::automatic),
+    return std::make_unique<Base>(Law(prm), make_cell((CellA*)nullptr), VL(0.05, VL::automatic),
                                   protocol::to_particles<Law::produces_torque>(st), dt);
   };
-  Candidate<Law, Step, Cell, VL> b(Law(prm), make_cell(), VL(0.05, VL::automatic),
-                                   protocol::to_particles<Law::produces_torque>(st), dt);
+  Candidate<Law, Step, CellB, VL> b(Law(prm), make_cell((CellB*)nullptr), VL(0.05, VL::automatic),
+                                    protocol::to_particles<Law::produces_torque>(st), dt);
   b.set_threads(threads_b);
   b.run(200);  // (warm up; a team's threads are made here, free to run on every CPU)
   // One thread against a team: A is timed on each CPU of the process in turn (one simulation
@@ -130,11 +139,15 @@ int main(int argc, char** argv) {
     b.run(std::size_t(block));
     ratio.push_back(ta / seconds(t1, now()));
   }
+  double apart = 0.0;  // (the largest difference of a disc's reduced position, A's and B's)
+  for (std::size_t i = 0; i < b.particles().size(); ++i)
+    apart = std::max(apart, (a[0]->particles().s[i] - b.particles().s[i]).cwiseAbs().maxCoeff());
   std::sort(ratio.begin(), ratio.end());
   const auto at = [&](double q) { return ratio[std::size_t(q * double(ratio.size() - 1) + 0.5)]; };
   std::printf(
       "{\"b_over_a\": %.4f, \"p25\": %.4f, \"p75\": %.4f, \"pairs\": %d, \"block\": %d, "
-      "\"threads\": [%d, %d], \"particles\": %zu, \"same_trajectory\": %s}\n",
+      "\"threads\": [%d, %d], \"particles\": %zu, \"same_trajectory\": %s, "
+      "\"largest_position_difference\": %.3g}\n",
       at(0.5), at(0.25), at(0.75), pairs, block, threads_a, threads_b, st.size(),
-      a[0]->particles().s == b.particles().s ? "true" : "false");
+      apart == 0.0 ? "true" : "false", apart);
 }

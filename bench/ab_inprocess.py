@@ -4,6 +4,7 @@
     bench/ab_inprocess.py --state FILE [--rev REV] [--cell fixed|shear] [--law frictional|
                           frictionless] [--integrator velocity_verlet|gear3] [--pairs P]
                           [--block S] [--cpu C] [--control] [--threads-a N] [--threads-b N]
+                          [--other-headers] [--cell-b fixed|shear]
 
 For changes of a few per cent, which this project's VMs hide from whole runs (bench/ab.py's
 pairs of runs a second apart range 0.7-1.4 on a bad day). The revision's
@@ -16,11 +17,13 @@ pairs' B/A speed ratios, their quartiles, and whether the trajectories stayed th
 2026-12-25, 0.989-1.002 over 150-200 pairs of 500 steps: judge a B/A against that).
 --threads-a/--threads-b run A or B with a team (the process then runs on every CPU it may
 use, not on --cpu): --control --threads-b 2 reads the speed-up of two threads over one at
-the same moments.
+the same moments. --cell-b gives B another cell: --control --cell shear --cell-b fixed reads
+the fixed cell's speed over the shear's.
 
 Every other header is the working tree's for both: the step's (concepts.hpp, catalogue.hpp,
 core/, contact/, integrate/, cell/, search/) must be the revision's (the script refuses
-otherwise). Default: --rev HEAD, the study's shear scene off,
+otherwise, unless --other-headers: where the change there is one the revision's
+simulation.hpp does not see, such as a new trait). Default: --rev HEAD, the study's shear scene off,
 frictional velocity Verlet in a fixed cell, 200 pairs of 500 steps.
 """
 import argparse
@@ -60,6 +63,9 @@ def main():
     ap.add_argument("--state", required=True)
     ap.add_argument("--rev", default="HEAD")
     ap.add_argument("--cell", choices=["fixed", "shear"], default="fixed")
+    ap.add_argument("--cell-b", choices=["fixed", "shear"],
+                    help="B's cell, where it is not --cell's (with --control: one build's "
+                         "scenes side by side)")
     ap.add_argument("--law", choices=["frictional", "frictionless"], default="frictional")
     ap.add_argument("--integrator", choices=["velocity_verlet", "gear3"],
                     default="velocity_verlet")
@@ -68,6 +74,9 @@ def main():
     ap.add_argument("--cpu", type=int, default=max(os.sched_getaffinity(0)))
     ap.add_argument("--control", action="store_true",
                     help="B is the revision too: the method's reading for no change")
+    ap.add_argument("--other-headers", action="store_true",
+                    help="go on where other step headers differ (both builds use the working "
+                         "tree's: right where the revision's simulation.hpp ignores the change)")
     ap.add_argument("--threads-a", type=int, default=1)
     ap.add_argument("--threads-b", type=int, default=1)
     a = ap.parse_args()
@@ -79,7 +88,7 @@ def main():
     step = [f"include/gdem/{d}" for d in STEP_HEADERS]
     others = subprocess.run(["git", "-C", ROOT, "diff", "--name-only", a.rev, "--", *step],
                             check=True, capture_output=True, text=True).stdout.split()
-    if others:
+    if others and not a.other_headers:
         sys.exit(f"ab_inprocess: {', '.join(others)} differ from {a.rev}, and both builds would "
                  "use the working tree's")
     with tempfile.TemporaryDirectory() as tmp:
@@ -88,6 +97,8 @@ def main():
         flags = {"shear": ["-DAB_CELL_SHEAR"], "frictionless": ["-DAB_FRICTIONLESS"],
                  "gear3": ["-DAB_GEAR3"]}
         defs = flags.get(a.cell, []) + flags.get(a.law, []) + flags.get(a.integrator, [])
+        if a.cell_b:
+            defs.append(f"-DAB_CELL_B_{a.cell_b.upper()}")
         if a.control:
             defs.append("-DAB_CONTROL")
         exe = os.path.join(tmp, "ab-inprocess")

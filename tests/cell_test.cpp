@@ -40,8 +40,8 @@ Vec2 pair_force(const Mat2& h, const Mat2& l, const Vec2& sa, const Vec2& d, con
 }  // namespace
 
 BOOST_AUTO_TEST_CASE(contact_across_the_boundary_equals_the_same_contact_inside) {
-  Mat2 l;
-  l << 0.0, 0.7, 0.1, -0.2;  // a general velocity gradient: the affine term matters
+  Mat2 l;  // a velocity gradient with every component a controlled cell allows: the affine
+  l << 0.3, 0.7, 0.0, -0.2;  // term matters (its first side stays along x: no (1, 0) component)
   const Vec2 d(0.38, -0.29), va(0.1, -0.3), vb(-0.2, 0.05);
   for (double gamma : {0.0, 0.3, 0.5, -0.7, 1.0, 1.6}) {
     const Mat2 h = test::sheared(3.0, gamma);
@@ -195,6 +195,45 @@ BOOST_AUTO_TEST_CASE(collapsed_or_inverted_cells_are_refused) {
   // Stress control without a cell mass is refused.
   BOOST_CHECK_THROW(cell::Controlled(test::square(2.0), cell::Control::isotropic(1.0, 0.0)),
                     std::invalid_argument);
+}
+
+// A controlled cell's first side lies along x and stays there (h(1, 0) = 0, L(1, 0) = 0, as in
+// LAMMPS's triclinic box): the kernel leaves those components out (UpperTriangularCell). A
+// cell or a control that would break it is refused; a shear through remaps and a compression
+// keep it exactly.
+BOOST_AUTO_TEST_CASE(a_controlled_cell_keeps_its_first_side_along_x) {
+  static_assert(UpperTriangularCell<cell::Controlled> && !UpperTriangularCell<cell::Fixed>);
+  Mat2 tilted = test::square(2.0);
+  tilted(1, 0) = 1e-3;
+  try {
+    cell::Controlled c(tilted, cell::Control{});
+    BOOST_ERROR("a cell with h(1, 0) != 0 was accepted");
+  } catch (const std::invalid_argument& e) {
+    BOOST_TEST(std::string(e.what()).find("first side must lie along x") != std::string::npos);
+    BOOST_TEST(std::string(e.what()).find("h(1, 0) = 0.001") != std::string::npos, e.what());
+  }
+  cell::Control yx;
+  yx.velocity_gradient(1, 0) = 0.1;
+  cell::Control yx_stress = cell::Control::isotropic(1.0, 1.0);
+  yx_stress.mode[1][0] = cell::Control::Mode::stress;
+  for (const cell::Control& c : {yx, yx_stress})
+    BOOST_CHECK_THROW(cell::Controlled(test::square(2.0), c), std::invalid_argument);
+  cell::Controlled c(test::square(2.0), cell::Control::simple_shear(1.0, 1.0, 1.0));
+  BOOST_CHECK_THROW(c.set_control(yx), std::invalid_argument);
+  BOOST_TEST(c.control().velocity_gradient(1, 0) == 0.0);  // (unchanged)
+  // Simple shear through remaps, then an isotropic compression, pushed by a stress: h(1, 0),
+  // hdot(1, 0) and L(1, 0) stay zero, bit for bit.
+  Mat2 push;
+  push << 3.0, 0.4, 0.7, 2.0;
+  for (int n = 0; n < 4000; ++n) {
+    if (n == 2000) c.set_control(cell::Control::isotropic(1.0, 1.0));
+    c.predict(1e-3);
+    c.correct(push, 1e-3);
+    BOOST_REQUIRE(c.h()(1, 0) == 0.0);
+    BOOST_REQUIRE(c.h_dot()(1, 0) == 0.0);
+    BOOST_REQUIRE(c.velocity_gradient()(1, 0) == 0.0);
+  }
+  BOOST_TEST(c.accumulated_strain()(0, 1) > 1.5);  // (through two remaps, at 0.5 and 1.5)
 }
 
 BOOST_AUTO_TEST_CASE(a_cell_that_inverts_mid_run_stops_it_naming_the_settings) {

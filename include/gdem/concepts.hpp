@@ -184,6 +184,10 @@ concept StoresIncrements = requires(typename S::template Data<true>& d) {
 /// The driver runs a step's correct of the discs and the next step's predict as one pass
 /// (FusesSteps) before the cell's correct, so the discs' predict reads the h^-1 that the
 /// cell's correct would have left: a cell whose correct moves h breaks that.
+///
+/// Optional: `C::upper_triangular` true where h(1, 0) and L(1, 0) are zero at all times (the
+/// cell's first side stays along x, as in LAMMPS's triclinic box): the contact kernel then
+/// forms the branch vector and the affine velocity without them (`UpperTriangularCell`).
 template <class C>
 concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt) {
   { C::deforming } -> std::convertible_to<bool>;
@@ -193,6 +197,12 @@ concept PeriodicCell = requires(C& c, const C& cc, const Mat2& sigma, double dt)
   { cc.velocity_gradient() } -> std::convertible_to<Mat2>;
   { c.predict(dt) } -> std::convertible_to<int>;
   c.correct(sigma, dt);
+};
+
+/// A cell whose h and L have no (1, 0) component, ever (see `C::upper_triangular`).
+template <class C>
+concept UpperTriangularCell = requires {
+  requires C::upper_triangular;
 };
 
 /// A neighbour search: produces the sorted half list of pairs that may touch (PairList: i < j,

@@ -1385,6 +1385,10 @@ class Simulation {
   // the kernel reads (the stepper's trait, gdem::Stepper): the kernel then takes dt times the
   // relative velocity and the spins, and the stepper stores neither (nor does a record).
   static constexpr bool increments_from_velocity = IncrementsFromVelocity<Step>;
+  // Whether h(1, 0) and L(1, 0) are zero at all times (gdem::UpperTriangularCell): the kernel
+  // then leaves their products out of the branch vector and the affine velocity. In a sheared
+  // step that took 1.086x (docs/performance.md): the kernel holds two live vectors fewer.
+  static constexpr bool triangular = UpperTriangularCell<Cell>;
   static_assert(!rotating || increments_from_velocity || StoresIncrements<Step>,
                 "a stepper whose increments are not dt v must store them (gdem::Stepper)");
   // Whether the records alone hold the step's increments (RecordPack, load_discs).
@@ -1644,7 +1648,8 @@ class Simulation {
       shift_y = unit_offset[w.image[k] >> 2];
     }
     const T dsx = b.sx - a.sx + shift_x, dsy = b.sy - a.sy + shift_y;
-    const T rx = w.h00 * dsx + w.h01 * dsy, ry = w.h10 * dsx + w.h11 * dsy;
+    const T rx = w.h00 * dsx + w.h01 * dsy,
+            ry = triangular ? w.h11 * dsy : w.h10 * dsx + w.h11 * dsy;
     const T d2 = rx * rx + ry * ry;
     const T ri = a.r, rj = b.r;
     const T reach = ri + rj, reach2 = reach * reach;
@@ -1663,7 +1668,7 @@ class Simulation {
     T vrx = b.vx - a.vx, vry = b.vy - a.vy;
     if constexpr (Cell::deforming) {
       vrx += w.l00 * rx + w.l01 * ry;
-      vry += w.l10 * rx + w.l11 * ry;
+      vry += triangular ? w.l11 * ry : w.l10 * rx + w.l11 * ry;
     }
     ContactKinematicsOf<T> kin{reach - d, -(vrx * nx + vry * ny), zero,
                                entries<T>(w.m_ij, k, 1, 0)};
@@ -1691,7 +1696,7 @@ class Simulation {
           duy = b.dry - a.dry;
           if constexpr (Cell::deforming) {
             dux += w.step * (w.l00 * rx + w.l01 * ry);
-            duy += w.step * (w.l10 * rx + w.l11 * ry);
+            duy += w.step * (triangular ? w.l11 * ry : w.l10 * rx + w.l11 * ry);
           }
         }
         const T mx = rx - 0.5 * dux, my = ry - 0.5 * duy;

@@ -3,7 +3,8 @@
 cell, B a team of two threads, A one thread on each CPU in turn) must run the same trajectory
 in both simulations (a team's is the one thread's, bit for bit) and read a positive ratio; a
 bad --pairs is refused. This keeps the script's renaming of simulation.hpp in step with the
-header. Usage: ab_inprocess_smoke.py ROOT WORK
+header (HEAD's, with the working tree's other headers: --other-headers, so that uncommitted
+changes elsewhere do not fail it). Usage: ab_inprocess_smoke.py ROOT WORK
 """
 import json
 import math
@@ -37,8 +38,8 @@ with open(path, "w") as f:
 
 script = os.path.join(root, "bench", "ab_inprocess.py")
 r = subprocess.run([sys.executable, script, "--state", path, "--cell", "shear", "--control",
-                    "--pairs", "3", "--block", "20", "--threads-b", "2"], capture_output=True,
-                   text=True)
+                    "--pairs", "3", "--block", "20", "--threads-b", "2", "--other-headers"],
+                   capture_output=True, text=True)
 if r.returncode != 0:
     sys.exit(f"the control failed (exit {r.returncode}): {r.stderr}")
 out = json.loads(r.stdout)

@@ -25,6 +25,10 @@ check missing_state '{"particles": {"from": "nowhere.json"}, "stages": [{"type":
 check missing_sibling '{"particles": {"after": "no-such-run"}, "stages": [{"type": "compress"}]}' '$.particles.after: the run "no-such-run" has no final state: '
 check radius "{\"particles\": {\"count\": 16, \"diameter_min\": 0}, \"stages\": [{\"type\": \"lattice\"}]}" '$.particles.diameter_min: must be > 0, got 0'
 check diameters "{\"particles\": {\"count\": 16, \"diameter_min\": 1, \"diameter_max\": 0.5}, \"stages\": [{\"type\": \"lattice\"}]}" '$.particles.diameter_max: must be >= diameter_min (1), got 0.5'
+# A state whose cell's first side is not along x, for a compression (cell::Controlled keeps it
+# along x): refused before anything runs. (The same state may go to a fixed cell's stages.)
+printf '{"format": "gdem-state", "version": 1, "density": 1, "h": [[4, 0.5], [0.25, 4]], "discs": {"s": [[0.2, 0.3], [0.6, 0.7]], "radius": [0.5, 0.5]}}\n' > "$work/tilted-state.json"
+check tilted '{"particles": {"from": "tilted-state.json"}, "stages": [{"type": "compress"}]}' '$.particles.from: '"$work"'/tilted-state.json: h[1][0] is 0.25, but a compress or shear stage needs the cell'"'"'s first side along x'
 # Not a protocol at all: a directory in its place, a checkpoint whose fields have other types.
 check_run() {  # check_run NAME EXPECTED_TEXT ARGS...
   name=$1 text=$2

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -64,12 +65,21 @@ struct Control {
 /// sheared cell past gamma = 1/2 for h_xx = h_yy) the cell re-bases its lattice, a2 -= k a1
 /// (Lees-Edwards remap), which keeps the minimum image exact; `predict` returns k so the
 /// driver maps the reduced positions (s_x += k s_y) and rebuilds its neighbour list.
+///
+/// The cell's first side lies along x and stays there: h(1, 0) = 0, and no control drives
+/// it (its component (1, 0) strain-controlled at L(1, 0) = 0), as in LAMMPS's triclinic box.
+/// Any 2D cell can be rotated so (the physics does not change), and the study's compressions
+/// and shears keep it so. The contact kernel then skips h(1, 0) and L(1, 0)
+/// (gdem::UpperTriangularCell): a sheared step ran 1.086x faster (docs/performance.md).
 class Controlled {
  public:
   static constexpr bool deforming = true;
+  static constexpr bool upper_triangular = true;
 
   Controlled(const Mat2& h, const Control& c) : control_(c), h_(h) {
     if (!(h.determinant() > 0.0)) throw std::invalid_argument("cell: det h must be positive");
+    require_first_side_along_x(h);
+    require_keeps_first_side(c);
     bool any_stress = false;
     for (int a = 0; a < 2; ++a)
       for (int b = 0; b < 2; ++b) any_stress = any_stress || c.is_stress(a, b);
@@ -98,6 +108,7 @@ class Controlled {
   Mat2 velocity_gradient() const { return l_; }
   const Control& control() const { return control_; }
   void set_control(const Control& c) {
+    require_keeps_first_side(c);
     control_ = c;
     impose_strain_rates();
     update();
@@ -124,7 +135,30 @@ class Controlled {
     ar("h_dot", h_dot_);
     ar("strain", strain_);
     ar("damping", control_.damping);
-    if constexpr (Ar::loading) update();
+    if constexpr (Ar::loading) {
+      ar.require(h_(1, 0) == 0.0 && h_dot_(1, 0) == 0.0, "h",
+                 "a controlled cell's first side lies along x: h and h_dot must have no (1, 0) "
+                 "component");
+      update();
+    }
+  }
+
+  /// The cell matrices a Controlled cell accepts: the first side along x, h(1, 0) = 0.
+  static void require_first_side_along_x(const Mat2& h) {
+    if (h(1, 0) == 0.0) return;
+    std::ostringstream why;
+    why.precision(17);
+    why << "cell: a controlled cell's first side must lie along x (h(1, 0) = 0, as in LAMMPS's "
+           "triclinic box), got h(1, 0) = "
+        << h(1, 0) << ": rotate the sample first";
+    throw std::invalid_argument(why.str());
+  }
+  /// The controls a Controlled cell accepts: none that drives h(1, 0).
+  static void require_keeps_first_side(const Control& c) {
+    if (c.is_stress(1, 0) || c.velocity_gradient(1, 0) != 0.0)
+      throw std::invalid_argument(
+          "cell: a control must keep the cell's first side along x: its component (1, 0) "
+          "strain-controlled at velocity_gradient(1, 0) = 0");
   }
 
   int predict(double dt) {

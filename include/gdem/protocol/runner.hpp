@@ -34,16 +34,30 @@
 namespace gdem::protocol {
 
 /// The first state of a protocol: the saved state it names, or none (a lattice stage makes it).
-/// A state file that cannot be read is named by the protocol's key that gave it.
+/// A state file that cannot be read is named by the protocol's key that gave it, and so is
+/// one whose cell a compress or shear stage cannot take: a controlled cell's first side lies
+/// along x (h[1][0] = 0: cell::Controlled), which no stage changes.
 inline State initial_state(const Protocol& p) {
   if (!p.particles.from) return {};
+  const std::string key = p.particles.after.empty() ? "$.particles.from" : "$.particles.after";
+  State st;
   try {
-    return read_state(*p.particles.from);
+    st = read_state(*p.particles.from);
   } catch (const io::InputError& e) {
-    if (p.particles.after.empty()) throw io::InputError("$.particles.from", e.what());
-    throw io::InputError("$.particles.after",
+    if (p.particles.after.empty()) throw io::InputError(key, e.what());
+    throw io::InputError(key,
                          "the run \"" + p.particles.after + "\" has no final state: " + e.what());
   }
+  const auto controlled = [](const Stage& s) { return s.type == "compress" || s.type == "shear"; };
+  if (st.h(1, 0) != 0.0 && std::any_of(p.stages.begin(), p.stages.end(), controlled)) {
+    std::ostringstream why;
+    why.precision(17);
+    why << p.particles.from->string() << ": h[1][0] is " << st.h(1, 0)
+        << ", but a compress or shear stage needs the cell's first side along x (h[1][0] = 0, "
+           "as in LAMMPS's triclinic box): rotate the sample first";
+    throw io::InputError(key, why.str());
+  }
+  return st;
 }
 
 /// The time step of a protocol's stages on a state of discs: dt_factor sqrt(m_min / kN).
