@@ -1386,8 +1386,8 @@ class Simulation {
   // relative velocity and the spins, and the stepper stores neither (nor does a record).
   static constexpr bool increments_from_velocity = IncrementsFromVelocity<Step>;
   // Whether h(1, 0) and L(1, 0) are zero at all times (gdem::UpperTriangularCell): the kernel
-  // then leaves their products out of the branch vector and the affine velocity. In a sheared
-  // step that took 1.086x (docs/performance.md): the kernel holds two live vectors fewer.
+  // then leaves their products out of the branch vector and the affine velocity. A sheared
+  // step ran 1.05-1.07x so (docs/performance.md): the kernel holds two live vectors fewer.
   static constexpr bool triangular = UpperTriangularCell<Cell>;
   static_assert(!rotating || increments_from_velocity || StoresIncrements<Step>,
                 "a stepper whose increments are not dt v must store them (gdem::Stepper)");

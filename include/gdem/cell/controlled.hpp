@@ -70,7 +70,7 @@ struct Control {
 /// it (its component (1, 0) strain-controlled at L(1, 0) = 0), as in LAMMPS's triclinic box.
 /// Any 2D cell can be rotated so (the physics does not change), and the study's compressions
 /// and shears keep it so. The contact kernel then skips h(1, 0) and L(1, 0)
-/// (gdem::UpperTriangularCell): a sheared step ran 1.086x faster (docs/performance.md).
+/// (gdem::UpperTriangularCell): a sheared step ran 1.05-1.07x faster (docs/performance.md).
 class Controlled {
  public:
   static constexpr bool deforming = true;
