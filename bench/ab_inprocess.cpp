@@ -12,7 +12,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -20,11 +19,10 @@
 
 #include "ab_base_simulation.hpp"  // (the script's: SimulationBase, after gdem/simulation.hpp)
 #include "gdem/catalogue.hpp"
-#include "gdem/measure/inertial_number.hpp"
-#include "gdem/measure/void_ratio.hpp"
 #include "gdem/protocol/protocol.hpp"
 #include "gdem/protocol/state.hpp"
 #include "gdem/protocol/state_file.hpp"
+#include "scene.hpp"
 
 using namespace gdem;
 
@@ -67,33 +65,23 @@ int main(int argc, char** argv) {
   const int threads_a = std::atoi(argv[4]), threads_b = std::atoi(argv[5]);
   protocol::State st = protocol::read_state(argv[1]);
   st = protocol::renumbered(st, protocol::spatial_order(st));  // (as gdem-bench's default)
-  Law::Params prm;  // gdem-bench's defaults: the LAMMPS comparison's scene
-  prm.normal.kn = 1e4;
-  prm.normal.zeta = 0.7;
-  if constexpr (Law::produces_torque) prm.tangential.mu = 0.5;
-  double r_min = 1e300, mass = 0.0;
-  for (double r : st.radius) {
-    r_min = std::min(r_min, r);
-    mass += st.density * pi * r * r;
-  }
-  const double dt = 0.02 * std::sqrt(st.density * pi * r_min * r_min / 1e4);
-  // (gdem-bench's --cell shear: simple shear at sigma_yy = 1, I = 5e-4)
+  const gdem::bench::Settings set;                             // (gdem-bench's defaults)
+  const auto prm = gdem::bench::law_params<Law>(set.kappa, set.zeta, set.mu);
+  const double dt = gdem::bench::time_step(st, set.dt_factor, set.kappa);
   const auto make_cell = [&]<class Cell>(Cell*) {
-    if constexpr (Cell::deforming) {
-      const double rate =
-          measure::shear_rate_for(5e-4, measure::mean_diameter(st.radius), st.density, 1.0);
-      return Cell(st.h, cell::Control::simple_shear(rate, 1.0, 10.0 * mass / double(st.size())));
-    } else {
+    if constexpr (Cell::deforming)
+      return gdem::bench::simple_shear_cell(st, set.inertial);
+    else
       return Cell(st.h);
-    }
   };
   using VL = search::VerletList;
   using Base = SimulationBase<Law, Step, CellA, VL>;
   const auto make_base = [&] {
-    return std::make_unique<Base>(Law(prm), make_cell((CellA*)nullptr), VL(0.05, VL::automatic),
+    return std::make_unique<Base>(Law(prm), make_cell((CellA*)nullptr), VL(set.skin, VL::automatic),
                                   protocol::to_particles<Law::produces_torque>(st), dt);
   };
-  Candidate<Law, Step, CellB, VL> b(Law(prm), make_cell((CellB*)nullptr), VL(0.05, VL::automatic),
+  Candidate<Law, Step, CellB, VL> b(Law(prm), make_cell((CellB*)nullptr),
+                                    VL(set.skin, VL::automatic),
                                     protocol::to_particles<Law::produces_torque>(st), dt);
   b.set_threads(threads_b);
   b.run(200);  // (warm up; a team's threads are made here, free to run on every CPU)

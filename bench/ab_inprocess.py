@@ -23,8 +23,11 @@ the fixed cell's speed over the shear's.
 Every other header is the working tree's for both: the step's (concepts.hpp, catalogue.hpp,
 core/, contact/, integrate/, cell/, search/) must be the revision's (the script refuses
 otherwise, unless --other-headers: where the change there is one the revision's
-simulation.hpp does not see, such as a new trait). Default: --rev HEAD, the study's shear scene off,
-frictional velocity Verlet in a fixed cell, 200 pairs of 500 steps.
+simulation.hpp does not see, such as a new trait). The scene is gdem-bench's (bench/scene.hpp):
+by default frictional velocity Verlet in a fixed cell, 200 pairs of 500 steps, --rev HEAD.
+Two scenes side by side (--cell-b) share the caches unevenly: their ratio depends on which
+runs first in a pair (docs/performance.md, "Measured in one process"); the tool is for one
+scene in two builds.
 """
 import argparse
 import os

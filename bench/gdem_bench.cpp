@@ -15,17 +15,16 @@
 #include "gdem/core/minimum_image.hpp"
 #include "gdem/io/atomic_file.hpp"
 #include "gdem/measure/coordination.hpp"
-#include "gdem/measure/inertial_number.hpp"
-#include "gdem/measure/void_ratio.hpp"
 #include "gdem/protocol/protocol.hpp"
 #include "gdem/protocol/state.hpp"
 #include "gdem/protocol/state_file.hpp"
+#include "scene.hpp"
 
 using namespace gdem;
 
 namespace {
 
-struct Options {
+struct Options : gdem::bench::Settings {  // (and mu, kappa, zeta, dt_factor, skin, inertial)
   std::string state, dump, order = "sorted";
   int tile = 1, tile_y = 1;  // K x M copies (--tile K: K x K)
   std::string law = "frictional", integrator = "velocity_verlet", search = "verlet", cell = "fixed";
@@ -33,7 +32,6 @@ struct Options {
   long segments = 1;  // the timed steps as this many runs, each timed
   int threads = 1;
   long wavefront = -1;  // steps in flight (Simulation::set_wavefront; -1: automatic)
-  double mu = 0.5, kappa = 1e4, zeta = 0.7, dt_factor = 0.02, skin = 0.05, inertial = 5e-4;
   double inner = search::VerletList::automatic;
 };
 
@@ -214,13 +212,8 @@ double peak_rss_mb() {
 
 template <class Law, class Step, class Cell, class Search>
 nlohmann::json bench(const Options& o, const protocol::State& st, Cell cell, Search search) {
-  typename Law::Params prm;
-  prm.normal.kn = o.kappa;
-  prm.normal.zeta = o.zeta;
-  if constexpr (Law::produces_torque) prm.tangential.mu = o.mu;
-  double r_min = 1e300;
-  for (double r : st.radius) r_min = std::min(r_min, r);
-  const double dt = o.dt_factor * std::sqrt(st.density * pi * r_min * r_min / o.kappa);
+  const auto prm = gdem::bench::law_params<Law>(o.kappa, o.zeta, o.mu);
+  const double dt = gdem::bench::time_step(st, o.dt_factor, o.kappa);
   using Sim = Simulation<Law, Step, Cell, Search>;
   const std::size_t waves = o.wavefront < 0 ? Sim::automatic : std::size_t(o.wavefront);
   if (!o.dump.empty()) {
@@ -324,12 +317,7 @@ nlohmann::json with_cell(const Options& o, const protocol::State& st) {
     return bench<Law, Step>(o, st, std::move(cell), search::CellList{});
   };
   if (o.cell == "fixed") return go(cell::Fixed(st.h));
-  double mass = 0.0;
-  for (double r : st.radius) mass += st.density * pi * r * r;
-  const double d = measure::mean_diameter(st.radius);
-  const double gamma_dot = measure::shear_rate_for(o.inertial, d, st.density, 1.0);
-  return go(cell::Controlled(
-      st.h, cell::Control::simple_shear(gamma_dot, 1.0, 10.0 * mass / double(st.size()))));
+  return go(gdem::bench::simple_shear_cell(st, o.inertial));
 }
 
 template <class Law>
