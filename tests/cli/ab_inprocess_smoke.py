@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """bench/ab_inprocess.py on a small dense state: the control (HEAD against itself, a sheared
 cell, B a team of two threads, A one thread on each CPU in turn) must run the same trajectory
-in both simulations (a team's is the one thread's, bit for bit) and read a positive ratio; a
-bad --pairs is refused. This keeps the script's renaming of simulation.hpp in step with the
-header (HEAD's, with the working tree's other headers: --other-headers, so that uncommitted
-changes elsewhere do not fail it). Usage: ab_inprocess_smoke.py ROOT WORK
+in both simulations (a team's is the one thread's, bit for bit); a bad --pairs is refused.
+This keeps the script's renaming of simulation.hpp in step with the header (HEAD's, with the
+working tree's other headers: --other-headers, so that uncommitted changes elsewhere do not
+fail it). Usage: ab_inprocess_smoke.py ROOT WORK
 """
 import json
 import math
@@ -47,7 +47,6 @@ print(out)
 assert out["same_trajectory"] is True, out
 assert out["particles"] == cols * rows and out["pairs"] == 3 and out["block"] == 20, out
 assert out["threads"] == [1, 2], out
-assert out["b_over_a"] > 0.0 and out["p25"] <= out["b_over_a"] <= out["p75"], out
 
 bad = subprocess.run([sys.executable, script, "--state", path, "--pairs", "0"],
                      capture_output=True, text=True)

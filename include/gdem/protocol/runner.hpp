@@ -50,12 +50,11 @@ inline State initial_state(const Protocol& p) {
   }
   const auto controlled = [](const Stage& s) { return s.type == "compress" || s.type == "shear"; };
   if (st.h(1, 0) != 0.0 && std::any_of(p.stages.begin(), p.stages.end(), controlled)) {
-    std::ostringstream why;
-    why.precision(17);
-    why << p.particles.from->string() << ": h[1][0] is " << st.h(1, 0)
-        << ", but a compress or shear stage needs the cell's first side along x (h[1][0] = 0, "
-           "as in LAMMPS's triclinic box): rotate the sample first";
-    throw io::InputError(key, why.str());
+    throw io::InputError(key, p.particles.from->string() + ": h[1][0] is " +
+                                  io::JsonObject::num(st.h(1, 0)) +
+                                  ", but a compress or shear stage needs the cell's first side "
+                                  "along x (h[1][0] = 0, as in LAMMPS's triclinic box): rotate "
+                                  "the sample first");
   }
   return st;
 }
